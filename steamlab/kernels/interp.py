@@ -1,0 +1,57 @@
+"""Point sampling of staggered fields (trilinear), shared by advection, particles and drag.
+
+A field sampled at index location (i + ox, j + oy, k + oz) (in cells) is read at a
+physical point (x, y, z) through fractional indices fi = x / h - ox etc., clamped to
+the array so that points outside the samples take the nearest boundary value.
+Offsets: cell centres (0.5, 0.5, 0.5); u faces (0, 0.5, 0.5); v (0.5, 0, 0.5);
+w (0.5, 0.5, 0).
+"""
+from __future__ import annotations
+
+import math
+
+from .jit import jit
+
+
+@jit(inline="always")
+def clamp_index(f, n):
+    """Clamp fractional index ``f`` to [0, n - 1]; return (i0, t) with f = i0 + t, 0 <= t <= 1, i0 <= n - 2."""
+    if f < 0.0:
+        f = 0.0
+    hi = n - 1.0
+    if f > hi:
+        f = hi
+    if n == 1:
+        return 0, 0.0
+    i0 = int(math.floor(f))
+    if i0 > n - 2:
+        i0 = n - 2
+    return i0, f - i0
+
+
+@jit(inline="always")
+def sample_linear(q, ox, oy, oz, x, y, z, inv_h):
+    """Trilinear value of ``q`` (samples at offsets ox, oy, oz) at the physical point (x, y, z)."""
+    nz, ny, nx = q.shape
+    i0, tx = clamp_index(x * inv_h - ox, nx)
+    j0, ty = clamp_index(y * inv_h - oy, ny)
+    k0, tz = clamp_index(z * inv_h - oz, nz)
+    i1 = i0 + 1 if nx > 1 else i0
+    j1 = j0 + 1 if ny > 1 else j0
+    k1 = k0 + 1 if nz > 1 else k0
+    c00 = q[k0, j0, i0] * (1.0 - tx) + q[k0, j0, i1] * tx
+    c10 = q[k0, j1, i0] * (1.0 - tx) + q[k0, j1, i1] * tx
+    c01 = q[k1, j0, i0] * (1.0 - tx) + q[k1, j0, i1] * tx
+    c11 = q[k1, j1, i0] * (1.0 - tx) + q[k1, j1, i1] * tx
+    c0 = c00 * (1.0 - ty) + c10 * ty
+    c1 = c01 * (1.0 - ty) + c11 * ty
+    return c0 * (1.0 - tz) + c1 * tz
+
+
+@jit(inline="always")
+def sample_velocity(u, v, w, x, y, z, inv_h):
+    """Air velocity (ux, uy, uz) at the physical point (x, y, z) from the MAC face velocities."""
+    ux = sample_linear(u, 0.0, 0.5, 0.5, x, y, z, inv_h)
+    uy = sample_linear(v, 0.5, 0.0, 0.5, x, y, z, inv_h)
+    uz = sample_linear(w, 0.5, 0.5, 0.0, x, y, z, inv_h)
+    return ux, uy, uz

@@ -1,0 +1,10 @@
+"""Emitter noise (kind ``noise``): a field n(x, y, t) normalised to [0, 1].
+
+Interface::
+
+    class Noise:
+        def __init__(self, params, seed=0, **context): ...
+        def sample(self, x, y, t, out) -> None   # x, y: 2-D arrays of positions (grid units)
+
+``noise=none`` gives its mean, 0.5 everywhere (MODEL.md section 5, decision 12).
+"""

@@ -1,0 +1,17 @@
+"""Imports every built-in plugin module so that each registers itself (entry point ``builtin``)."""
+import importlib
+
+MODULES = (
+    "steamlab.advection.semi_lagrangian",
+    "steamlab.diffusion.explicit",
+    "steamlab.diffusion.none",
+    "steamlab.pressure.iccg",
+    "steamlab.noise.perlin",
+    "steamlab.noise.none",
+    "steamlab.drag.exponential",
+    "steamlab.drag.explicit",
+    "steamlab.render.none",
+)
+
+for _m in MODULES:
+    importlib.import_module(_m)
