@@ -1,2 +1,6 @@
 """steamlab: steam (vapour condensing into droplets above warm water) as a plugin-based experiment framework."""
 __version__ = "0.1.0"
+
+from .api import compose, open_run, run  # noqa: E402
+
+__all__ = ["compose", "run", "open_run", "__version__"]

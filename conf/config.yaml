@@ -1,0 +1,41 @@
+# steamlab's primary config.  `steamlab` with no arguments runs the thesis's Fig 3.1
+# scene on a 32^3 grid.  Every group below is a plugin kind (conf/<group>/<name>.yaml
+# is steamlab/<group>/<name>.py); the keys after the defaults are typed by
+# steamlab.config.Config, so a misspelt key or a wrong type fails before the run.
+defaults:
+  - config_schema
+  - scene: fig3_1
+  - advection: semi_lagrangian
+  - diffusion: explicit
+  - pressure: iccg
+  - noise: perlin
+  - drag: exponential
+  - render: none
+  - _self_
+
+grid:
+  shape: [32, 32, 32]   # [nx, ny, nz]; arrays are (z, y, x)
+  h: 1.0                # cell size, grid units
+  sides: wall
+
+run:
+  steps: 600            # the thesis's claims concern steps 300 and 500
+  dt: 0.1               # grid units; CFL about 0.5 in fig3_1
+  progress: true
+  numba_threads: 0
+  check_every: 1
+
+output:
+  fields_every: 50
+  frames_every: 10
+
+seed: 0
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

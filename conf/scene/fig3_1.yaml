@@ -1,0 +1,38 @@
+# Thesis Fig 3.1 (Table 3.1, first column): rho = 1, steam rises, then one large
+# convection roll makes the plume lopsided after about 300 steps.
+#
+# Table 3.1 values are exact.  Every other value is one the thesis leaves open;
+# where it comes from is said beside it.  Units are grid units (h = 1, T_a = 1:
+# the thesis is dimensionless, MODEL.md decision 9).
+defaults:
+  - scene_schema
+  - _self_
+name: fig3_1
+description: "Table 3.1 / Fig 3.1: rho=1, T_a=1, bottom vapour 0.5 + 1.0 noise"
+# --- Table 3.1 -------------------------------------------------------------
+rho: 1.0            # density coefficient; divides the body forces (MODEL.md decision 2)
+k_b: 1.5            # buoyancy coefficient (2.3)
+T_a: 1.0            # ambient temperature (Table 3.1 "ambient temperature (z)", decision 3)
+C_D: 0.07           # drag coefficient (2.11)
+beta: 1.3           # drag exponent, the thesis's "Reynolds number" (2.11)
+T_bottom: 2.0       # bottom temperature base
+qv_bottom: 0.5      # bottom vapour base
+qv_bottom_noise: 1.0  # bottom vapour noise amplitude: qv = 0.5 + 1.0 n, n in [0, 1] (decision 12)
+# --- open values -----------------------------------------------------------
+T_bottom_noise: 0.2 # the thesis says "2.0, noise" with no amplitude; 0.2 (10%) keeps the
+                    # surface under-saturated everywhere (q_s(2.0) = 1.11 > 0.5, q_s(2.2) = 1.67 > 1.5)
+qv_ambient: 0.0     # dry room air, so steam evaporates once mixed far enough
+alpha: 1.0          # phase-change rate per unit time (decision 5): alpha dt = 0.1 per step
+S_a: 100.0          # saturation q_s = S_a exp(-S_b / (T + S_s)) (2.9); chosen by the mixing-line
+S_b: 9.0            #   check of MODEL.md section 6: the line from the mean surface state (2.1, 1.0)
+S_s: 0.0            #   to room air (1.0, 0) peaks 0.21 above q_s at 42% of the way, while
+                    #   q_s(1.0) = 0.012 lets diluted steam evaporate higher up
+                    #   (tests/regression/test_scenes.py re-checks it)
+Q: 0.1              # latent heat per unit condensed density: 0.2 condensed warms by 0.02
+D_t: 0.02           # thermal diffusivity (h^2 / time); explicit limit h^2/(6 D) = 8.3 >> dt
+D_0: 0.01           # vapour diffusivity D_v = D_0 T (2.7): 0.02 at the surface
+epsilon: 0.3        # vorticity confinement (appendix A); Fedkiw et al. use O(1) in grid units
+particle_mass: 0.05 # droplet mass: a few droplets per steam cell, thousands alive (thesis: 3,000-6,000)
+max_particles: 400000
+gravity: [0.0, 0.0, -0.01]  # droplet gravity (2.10); small: droplets of a few micrometres barely settle
+wind: [0.0, 0.0, 0.0]       # external force f (2.2): none in the thesis's scenes

@@ -1,0 +1,131 @@
+"""Semi-Lagrangian advection (Stam 1999) on the MAC grid: ``advection=semi_lagrangian``.
+
+Each sample of the advected quantity (a cell centre, or a u, v or w face) is traced
+back along the air velocity over dt to its departure point, and the quantity is
+interpolated there (trilinear, or the limited tricubic of Fedkiw, Stam & Jensen 2001).
+Back-traces leaving the domain [0, nx h] x [0, ny h] x [0, nz h] are clipped at its
+boundary (MODEL: inflow takes the boundary value).  The kernels work in grid units
+(positions divided by h) so that dt = 0 or zero velocity lands exactly on the samples
+and copies the input bit for bit.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..kernels.cubic import sample_monotone_cubic
+from ..kernels.interp import sample_linear, sample_velocity
+from ..kernels.jit import jit
+from ..registry import register
+
+INTERPOLATIONS = ("linear", "monotone_cubic")
+BACKTRACES = ("euler", "rk2")
+
+# Sample offsets (in cells) of the cell centres and of the u, v, w faces.
+_OFF_C = (0.5, 0.5, 0.5)
+_OFF_U = (0.0, 0.5, 0.5)
+_OFF_V = (0.5, 0.0, 0.5)
+_OFF_W = (0.5, 0.5, 0.0)
+
+
+@dataclass
+class SemiLagrangianParams:
+    name: str = "semi_lagrangian"
+    interpolation: str = "linear"
+    backtrace: str = "rk2"
+
+
+@jit(inline="always")
+def _clip(x, hi):
+    if x < 0.0:
+        return 0.0
+    if x > hi:
+        return hi
+    return x
+
+
+@jit(parallel=True)
+def _advect_kernel(q, ox, oy, oz, u, v, w, s, lx, ly, lz, cubic, rk2, out):
+    """out[k, j, i] = q at the departure point of sample (i + ox, j + oy, k + oz) (grid units).
+
+    ``s`` = dt / h converts a velocity (m/s) into a displacement in cells; (lx, ly, lz)
+    = (nx, ny, nz) is the domain box in cells; ``cubic`` and ``rk2`` are 0/1 flags.
+    """
+    nk, nj, ni = out.shape
+    for k in numba.prange(nk):
+        z = k + oz
+        for j in range(nj):
+            y = j + oy
+            for i in range(ni):
+                x = i + ox
+                vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0)
+                if rk2:
+                    vx, vy, vz = sample_velocity(
+                        u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0
+                    )
+                xd = _clip(x - s * vx, lx)
+                yd = _clip(y - s * vy, ly)
+                zd = _clip(z - s * vz, lz)
+                if cubic:
+                    out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0)
+                else:
+                    out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
+
+
+def _check(name: str, a: np.ndarray, shape: tuple[int, int, int]) -> None:
+    if a.shape != shape:
+        raise ValueError(f"advection: {name} has shape {a.shape}, expected {shape}")
+
+
+@register("advection", "semi_lagrangian", SemiLagrangianParams)
+class SemiLagrangian:
+    """Semi-Lagrangian back-tracing; interpolation linear | monotone_cubic, backtrace euler | rk2.
+
+    The departure point of a sample at x is x - dt U(x) (euler) or x - dt U(x - dt U(x) / 2)
+    (rk2, midpoint), U the trilinear air velocity (m/s); it is clipped to the domain box.
+    Both interpolations are bounded by the input's extrema (no new extrema).
+    """
+
+    def __init__(self, params: SemiLagrangianParams, **context) -> None:
+        if params.interpolation not in INTERPOLATIONS:
+            raise ValueError(
+                f"advection.interpolation={params.interpolation!r} is not supported; "
+                f"allowed: {', '.join(INTERPOLATIONS)}"
+            )
+        if params.backtrace not in BACKTRACES:
+            raise ValueError(
+                f"advection.backtrace={params.backtrace!r} is not supported; allowed: {', '.join(BACKTRACES)}"
+            )
+        self.params = params
+        self._cubic = int(params.interpolation == "monotone_cubic")
+        self._rk2 = int(params.backtrace == "rk2")
+
+    def _run(self, grid, q, off, u, v, w, dt, out) -> None:
+        _advect_kernel(
+            q, off[0], off[1], off[2], u, v, w, float(dt) / grid.h,
+            float(grid.nx), float(grid.ny), float(grid.nz), self._cubic, self._rk2, out,
+        )
+
+    def _check_velocity(self, grid, u, v, w) -> None:
+        _check("u", u, grid.shape_u)
+        _check("v", v, grid.shape_v)
+        _check("w", w, grid.shape_w)
+
+    def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
+        """out = cell-centred q carried by the face velocity (u, v, w) (m/s) over dt (s)."""
+        self._check_velocity(grid, u, v, w)
+        _check("q", q, grid.shape)
+        _check("out", out, grid.shape)
+        self._run(grid, q, _OFF_C, u, v, w, dt, out)
+
+    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
+        """Self-advection of the MAC velocity over dt: each component back-traced from its own faces."""
+        self._check_velocity(grid, u, v, w)
+        _check("out_u", out_u, grid.shape_u)
+        _check("out_v", out_v, grid.shape_v)
+        _check("out_w", out_w, grid.shape_w)
+        self._run(grid, u, _OFF_U, u, v, w, dt, out_u)
+        self._run(grid, v, _OFF_V, u, v, w, dt, out_v)
+        self._run(grid, w, _OFF_W, u, v, w, dt, out_w)

@@ -1,0 +1,71 @@
+"""Console scripts.  ``steamlab [overrides]``: one run (``-m`` for a multirun).
+
+Nothing else imports this module.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf
+
+from .config import ConfigError, store
+from .registry import PluginError
+
+store()
+log = logging.getLogger("steamlab")
+
+
+def _task(cfg: DictConfig) -> dict | None:
+    from .simulation import SimulationError, build_run, run_simulation, write_result
+
+    hc = HydraConfig.get()
+    out_dir = Path(cfg.output.dir) if cfg.output.dir else Path(hc.runtime.output_dir)
+    multirun = hc.mode == RunMode.MULTIRUN
+    if cfg.run.numba_threads:
+        import numba
+
+        numba.set_num_threads(min(int(cfg.run.numba_threads), numba.config.NUMBA_NUM_THREADS))
+    choices = {k: v for k, v in hc.runtime.choices.items() if not k.startswith("hydra")}
+    overrides = list(hc.overrides.task)
+    try:
+        run = build_run(cfg)
+    except (ConfigError, PluginError, ValueError, TypeError) as exc:
+        msg = f"steamlab: bad configuration: {exc}"
+        print(msg, file=sys.stderr)
+        if multirun:  # record the failure and let the other jobs go on
+            out_dir.mkdir(parents=True, exist_ok=True)
+            write_result(out_dir, {"status": "failed", "error": str(exc), "steps_completed": 0})
+            return None
+        raise SystemExit(2)
+    try:
+        result = run_simulation(cfg, out_dir, choices, overrides, run=run)
+    except SimulationError as exc:
+        print(f"steamlab: {exc}", file=sys.stderr)
+        if multirun:
+            return None
+        raise SystemExit(3)
+    t = result["timings"]
+    log.info("%s: %d steps in %.1f s (%.1f steps/s, median step %.1f ms), %d droplets, outputs in %s",
+             cfg.scene.name, result["steps_completed"], t["seconds_total"], t["steps_per_second"],
+             1e3 * t["median_seconds_step"], result["final"].get("particle_count", 0), out_dir)
+    return result
+
+
+@hydra.main(version_base="1.3", config_path="pkg://steamlab.conf", config_name="config")
+def _hydra_main(cfg: DictConfig) -> None:
+    _task(cfg)
+
+
+def main() -> None:
+    """``steamlab``: the main job (Hydra app)."""
+    _hydra_main()
+
+
+if __name__ == "__main__":
+    main()

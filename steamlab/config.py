@@ -1,0 +1,149 @@
+"""Structured-config schemas (Hydra ConfigStore) and the checks run before any work starts.
+
+The top-level schema ``config_schema`` types ``grid``, ``run``, ``output`` and
+``seed``; the scene schema ``scene/scene_schema`` types every physical parameter;
+each plugin's parameter dataclass is its group's schema (see registry.py).  Hydra
+then rejects a misspelt key or a wrong type with the key named, and ``validate``
+rejects values out of range with the key, the value and what is allowed.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from omegaconf import MISSING
+
+
+@dataclass
+class GridConfig:
+    shape: List[int] = field(default_factory=lambda: [32, 32, 32])  # [nx, ny, nz]
+    h: float = 1.0  # cell size (grid units: the thesis is dimensionless)
+    sides: str = "wall"
+
+
+@dataclass
+class RunConfig:
+    steps: int = 600
+    dt: float = 0.1
+    progress: bool = True  # a progress bar on the terminal
+    numba_threads: int = 0  # 0: numba's default (all cores)
+    check_every: int = 1  # NaN/Inf guard schedule, in steps
+
+
+@dataclass
+class OutputConfig:
+    fields_every: int = 50  # steps between snapshots in fields.nc (0: only the last step)
+    frames_every: int = 10  # steps between rendered frames (render=none writes none)
+    dir: Optional[str] = None  # default: Hydra's output directory
+
+
+@dataclass
+class TermsConfig:
+    """Physics switches (MODEL.md: model only what a scene needs; what is off costs nothing)."""
+
+    buoyancy: bool = True
+    confinement: bool = True
+    external_force: bool = True
+    latent_heat: bool = True
+    diffuse_temperature: bool = True
+    diffuse_vapor: bool = True
+    particles: bool = True
+
+
+@dataclass
+class SceneConfig:
+    name: str = MISSING
+    description: str = ""
+    # Table 3.1
+    rho: float = 1.0
+    k_b: float = 1.5
+    T_a: float = 1.0
+    C_D: float = 0.07
+    beta: float = 1.3
+    T_bottom: float = 2.0
+    T_bottom_noise: float = 0.0
+    qv_bottom: float = 0.5
+    qv_bottom_noise: float = 1.0
+    # values the thesis leaves open (each scene file says where its values come from)
+    qv_ambient: float = 0.0
+    alpha: float = 1.0
+    S_a: float = 1.0
+    S_b: float = 1.0
+    S_s: float = 0.0
+    Q: float = 0.0
+    D_0: float = 0.0
+    D_t: float = 0.0
+    epsilon: float = 0.0
+    particle_mass: float = 0.01
+    max_particles: int = 500_000
+    gravity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    wind: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    terms: TermsConfig = field(default_factory=TermsConfig)
+
+
+@dataclass
+class Config:
+    scene: Any = MISSING
+    advection: Any = MISSING
+    diffusion: Any = MISSING
+    pressure: Any = MISSING
+    noise: Any = MISSING
+    drag: Any = MISSING
+    render: Any = MISSING
+    grid: GridConfig = field(default_factory=GridConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    seed: int = 0
+
+
+def store() -> None:
+    """Register every schema in Hydra's ConfigStore (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    from .registry import store_schemas
+
+    cs = ConfigStore.instance()
+    cs.store(name="config_schema", node=Config)
+    cs.store(group="scene", name="scene_schema", node=SceneConfig)
+    store_schemas()
+
+
+class ConfigError(ValueError):
+    """A configuration value that is out of range; the message names key, value and what is allowed."""
+
+
+def _need(ok: bool, key: str, value, allowed: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is not allowed: {allowed}")
+
+
+def validate(cfg) -> None:
+    """Range checks on the composed config, before any work starts."""
+    g, r, o, s = cfg.grid, cfg.run, cfg.output, cfg.scene
+    _need(len(g.shape) == 3, "grid.shape", list(g.shape), "give three cell counts [nx, ny, nz]")
+    for ax, n in zip("xyz", g.shape):
+        _need(n >= 1, "grid.shape", list(g.shape), f"n{ax} must be >= 1")
+    _need(g.shape[2] >= 2, "grid.shape", list(g.shape), "nz must be >= 2 (the surface layer and air above)")
+    _need(math.prod(g.shape) <= 512**3, "grid.shape", list(g.shape), "at most 512^3 cells")
+    _need(g.h > 0 and math.isfinite(g.h), "grid.h", g.h, "a positive finite cell size")
+    _need(r.steps >= 0, "run.steps", r.steps, "an integer >= 0")
+    _need(r.dt >= 0 and math.isfinite(r.dt), "run.dt", r.dt, "a finite time step >= 0")
+    _need(r.numba_threads >= 0, "run.numba_threads", r.numba_threads, "0 (all cores) or a thread count >= 1")
+    _need(r.check_every >= 1, "run.check_every", r.check_every, "an integer >= 1")
+    _need(o.fields_every >= 0, "output.fields_every", o.fields_every, "an integer >= 0 (0: only the last step)")
+    _need(o.frames_every >= 0, "output.frames_every", o.frames_every, "an integer >= 0")
+    _need(s.rho > 0, "scene.rho", s.rho, "a density coefficient > 0")
+    _need(s.T_a > 0, "scene.T_a", s.T_a, "an ambient temperature > 0 (buoyancy divides by it)")
+    _need(s.C_D >= 0, "scene.C_D", s.C_D, "a drag coefficient >= 0")
+    _need(s.beta > 0, "scene.beta", s.beta, "a drag exponent > 0")
+    for key in ("alpha", "S_a", "S_b", "D_0", "D_t", "epsilon", "qv_ambient", "qv_bottom"):
+        _need(getattr(s, key) >= 0, f"scene.{key}", getattr(s, key), "a value >= 0")
+    _need(s.qv_bottom + min(s.qv_bottom_noise, 0.0) >= 0, "scene.qv_bottom_noise", s.qv_bottom_noise,
+          "qv_bottom + qv_bottom_noise * n must stay >= 0 for n in [0, 1]")
+    _need(s.particle_mass > 0, "scene.particle_mass", s.particle_mass, "a droplet mass > 0")
+    _need(s.max_particles >= 0, "scene.max_particles", s.max_particles, "an integer >= 0")
+    _need(len(s.gravity) == 3, "scene.gravity", list(s.gravity), "a 3-vector [gx, gy, gz]")
+    _need(len(s.wind) == 3, "scene.wind", list(s.wind), "a 3-vector [fx, fy, fz]")
+    Tmin = min(s.T_a, s.T_bottom, s.T_bottom + s.T_bottom_noise)
+    _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")

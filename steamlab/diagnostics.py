@@ -1,0 +1,185 @@
+"""Per-step diagnostics: masses, the water budget, energy, CFL, convection metrics.
+
+All reductions are serial numba loops over preallocated arrays (deterministic, no
+allocation per step).  Definitions (grid units):
+
+- ``steam_mass`` = sum of droplet masses; ``vapor_mass`` = sum(qv) h^3.
+- ``water_budget_error`` = (W - W0 - E + O) / max(W0 + E, tiny) with W = vapour + steam,
+  E the emitted water, O the water that left (vapour through the top, droplets
+  through the top and droplets back into the water).  Phase change conserves water
+  exactly; what remains is the mass drift of non-conservative advection.
+- ``kinetic_energy`` = 1/2 sum over faces of (face velocity)^2 h^3 (the MAC energy).
+- ``max_speed`` = max over cells of |v| with v averaged to the centre; ``cfl`` =
+  max over faces |component| dt / h.
+- ``plume_asymmetry`` = |horizontal steam centroid - domain centre|, each axis in
+  units of its domain width (0 for a centred plume).
+- ``circulation_index`` = share of the horizontal kinetic energy in the horizontal
+  wavenumber k_h = 0, i.e. the layer-mean horizontal flow: sum_k (U_k^2 + V_k^2) /
+  mean-square horizontal speed, U_k the mean u of layer k.  One domain-filling
+  convection roll (return flow above, inflow below) gives a value near 1; a symmetric
+  plume gives near 0.
+- ``nusselt`` = total heat flux from the surface layer into the layer above (advective
+  w (T - T_a) + conductive -D_t dT/dz) over the conductive reference D_t (T_surface - T_a) / H.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .kernels.jit import jit
+
+NAMES = {
+    "steam_mass": ("1", "total mass of the steam droplets (grid units)"),
+    "vapor_mass": ("1", "total water vapour mass, sum of qv h^3 (grid units)"),
+    "water_emitted": ("1", "cumulative water vapour emitted by the surface"),
+    "water_outflow": ("1", "cumulative water that left: vapour and droplets through the top, droplets into the water"),
+    "water_budget_error": ("1", "relative water budget error (vapour + steam - initial - emitted + outflow) / (initial + emitted)"),
+    "particle_count": ("1", "number of live steam droplets"),
+    "kinetic_energy": ("1", "kinetic energy 1/2 sum of face velocity^2 h^3 (grid units, unit density)"),
+    "max_speed": ("h / time", "maximum air speed at cell centres"),
+    "cfl": ("1", "CFL number max |face velocity| dt / h"),
+    "divergence_max": ("1 / time", "maximum |div v| after the projection"),
+    "pressure_iterations": ("1", "iterations of the pressure solver"),
+    "pressure_residual": ("1", "relative residual of the pressure solve"),
+    "plume_asymmetry": ("1", "offset of the horizontal steam centroid from the domain centre, in domain widths"),
+    "circulation_index": ("1", "share of horizontal kinetic energy in the layer-mean (k_h = 0) flow"),
+    "nusselt": ("1", "surface heat flux over the conductive flux D_t (T_surface - T_a) / H"),
+    "temperature_mean": ("1", "mean air temperature (grid units)"),
+    "condensed_mass": ("1", "water condensed into droplets this step"),
+    "evaporated_mass": ("1", "water evaporated from droplets this step"),
+    "capped_mass": ("1", "condensate left as vapour this step for want of droplet capacity"),
+    "diffusion_substeps": ("1", "explicit diffusion sub-steps this step (max over fields)"),
+    "time_model": ("time", "simulation time at the end of the step"),
+}
+STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
+TIMING_NAMES = {f"seconds_{s}": ("s", f"wall time of the {s.replace('_', ' ')} stage") for s in STAGES}
+TIMING_NAMES["seconds_step"] = ("s", "wall time of the whole step")
+
+
+@jit
+def field_sum(q):
+    s = 0.0
+    for v in q.ravel():
+        s += v
+    return s
+
+
+@jit
+def kinetic_energy(u, v, w, cell_volume):
+    s = 0.0
+    for a in u.ravel():
+        s += a * a
+    for a in v.ravel():
+        s += a * a
+    for a in w.ravel():
+        s += a * a
+    return 0.5 * s * cell_volume
+
+
+@jit
+def max_face_speed(u, v, w):
+    m = 0.0
+    for a in u.ravel():
+        m = max(m, abs(a))
+    for a in v.ravel():
+        m = max(m, abs(a))
+    for a in w.ravel():
+        m = max(m, abs(a))
+    return m
+
+
+@jit
+def max_centre_speed(u, v, w):
+    nz, ny, nx = u.shape[0], u.shape[1], u.shape[2] - 1
+    m2 = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                a = 0.5 * (u[k, j, i] + u[k, j, i + 1])
+                b = 0.5 * (v[k, j, i] + v[k, j + 1, i])
+                c = 0.5 * (w[k, j, i] + w[k + 1, j, i])
+                s = a * a + b * b + c * c
+                if not (s <= m2):  # also catches NaN
+                    m2 = s
+    return np.sqrt(m2)
+
+
+@jit
+def plume_asymmetry(steam, h):
+    nz, ny, nx = steam.shape
+    m = 0.0
+    sx = 0.0
+    sy = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                q = steam[k, j, i]
+                m += q
+                sx += q * (i + 0.5)
+                sy += q * (j + 0.5)
+    if m <= 0.0:
+        return 0.0
+    dx = (sx / m - 0.5 * nx) / nx
+    dy = (sy / m - 0.5 * ny) / ny
+    return np.sqrt(dx * dx + dy * dy)
+
+
+@jit
+def circulation_index(u, v):
+    nz, ny, nx1 = u.shape
+    nx = nx1 - 1
+    total = 0.0
+    mean_part = 0.0
+    for k in range(nz):
+        su = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                a = 0.5 * (u[k, j, i] + u[k, j, i + 1])
+                su += a
+                total += a * a
+        sv = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                b = 0.5 * (v[k, j, i] + v[k, j + 1, i])
+                sv += b
+                total += b * b
+        U = su / (nx * ny)
+        V = sv / (nx * ny)
+        mean_part += (U * U + V * V) * (nx * ny)
+    if total <= 0.0:
+        return 0.0
+    return mean_part / total
+
+
+@jit
+def nusselt(T, w, D_t, T_a, h):
+    nz, ny, nx = T.shape
+    if nz < 2:
+        return 0.0
+    flux = 0.0
+    ts = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            Tf = 0.5 * (T[0, j, i] + T[1, j, i])
+            flux += w[1, j, i] * (Tf - T_a) - D_t * (T[1, j, i] - T[0, j, i]) / h
+            ts += T[0, j, i]
+    n = nx * ny
+    flux /= n
+    ts /= n
+    H = nz * h
+    ref = D_t * (ts - T_a) / H
+    if ref == 0.0:
+        return 0.0
+    return flux / ref
+
+
+@jit
+def top_vapor_outflow(w, qv, h, dt):
+    """Vapour carried out through the open top face in one step: sum max(w, 0) qv h^2 dt."""
+    nz, ny, nx = qv.shape
+    s = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            a = w[nz, j, i]
+            if a > 0.0:
+                s += a * qv[nz - 1, j, i]
+    return s * h * h * dt

@@ -1,0 +1,73 @@
+"""Forward-Euler drag (``drag=explicit``): first order, conditionally stable.
+
+v_s += dt (-k (v_s - v_air) + g), k = C_D |v_s - v_air|^(beta - 1) (MODEL.md decision 1).
+For beta = 1 the scheme is stable only for C_D dt < 2 (and monotone for C_D dt <= 1),
+so it refuses C_D dt > max_kdt.  A reference and a cheap baseline for drag=exponential.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from numba import prange
+
+from steamlab.drag.exponential import check_drag_args
+from steamlab.kernels.interp import sample_velocity
+from steamlab.kernels.jit import jit
+from steamlab.registry import register
+
+
+@jit(parallel=True)
+def _explicit_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz):
+    for p in prange(n):
+        ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h)
+        rx = vx[p] - ax
+        ry = vy[p] - ay
+        rz = vz[p] - az
+        if beta == 1.0:
+            k = C_D
+        else:
+            speed = math.sqrt(rx * rx + ry * ry + rz * rz)
+            # the force C_D |r|^beta vanishes at r = 0 for beta > 0
+            k = C_D * speed ** (beta - 1.0) if speed > 0.0 else 0.0
+        vx[p] += dt * (gx - k * rx)
+        vy[p] += dt * (gy - k * ry)
+        vz[p] += dt * (gz - k * rz)
+
+
+@dataclass
+class ExplicitDragParams:
+    name: str = "explicit"
+    max_kdt: float = 1.0
+
+
+@register("drag", "explicit", ExplicitDragParams)
+class ExplicitDrag:
+    """Forward-Euler drag: first order, refuses C_D dt > max_kdt (unstable for C_D dt > 2)."""
+
+    def __init__(self, params: ExplicitDragParams, dt=None, C_D=None, beta=None, **context):
+        m = params.max_kdt
+        if not (isinstance(m, (int, float)) and 0.0 < m <= 2.0):
+            raise ValueError(f"drag.max_kdt must be in (0, 2] (forward Euler is unstable for k dt > 2), got {m!r}")
+        self.params = params
+        if dt is not None and C_D is not None and beta is not None:
+            self._check_stiffness(dt, C_D, beta)
+
+    def _check_stiffness(self, dt, C_D, beta) -> None:
+        if beta == 1.0 and C_D * dt > self.params.max_kdt:
+            raise ValueError(
+                f"drag=explicit: scene.C_D * run.dt = {C_D!r} * {dt!r} = {C_D * dt!r} exceeds "
+                f"drag.max_kdt = {self.params.max_kdt!r} (forward Euler is unstable for k dt > 2; "
+                f"max_kdt must be in (0, 2]); use drag=exponential or a smaller run.dt"
+            )
+
+    def update(self, droplets, grid, u, v, w, dt, C_D, beta, gravity) -> None:
+        """Advance vx, vy, vz of the first ``droplets.n`` droplets by one forward-Euler step; gravity = (gx, gy, gz)."""
+        check_drag_args(dt, C_D, beta)
+        self._check_stiffness(dt, C_D, beta)
+        if dt == 0.0 or droplets.n == 0:
+            return
+        gx, gy, gz = gravity
+        d = droplets
+        _explicit_kernel(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, u, v, w, 1.0 / grid.h,
+                         float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz))

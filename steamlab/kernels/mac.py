@@ -1,0 +1,146 @@
+"""Numba kernels on MAC (staggered) arrays: divergence, wall faces, pressure gradient.
+
+Layout as in :mod:`steamlab.grid`: cell arrays (nz, ny, nx), ``u`` (nz, ny, nx + 1),
+``v`` (nz, ny + 1, nx), ``w`` (nz + 1, ny, nx).  The sides and the bottom are walls
+(zero normal velocity); the top face ``w[nz]`` is open and is never zeroed.
+
+Reductions (sums, maxima) are deterministic for any numba thread count: every
+k-slab is reduced serially into ``partial[k]`` inside a ``prange`` over k, then the
+partials are added serially in k order.  ``partial`` is a preallocated float64 array
+of length >= nz.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from .jit import jit
+
+
+@jit
+def sum_partials(partial, n):
+    """Serial sum of ``partial[0:n]`` in index order."""
+    acc = 0.0
+    for k in range(n):
+        acc += partial[k]
+    return acc
+
+
+@jit(parallel=True)
+def divergence(u, v, w, inv_h, out):
+    """Cell-centred velocity divergence (1/time) into ``out``; ``inv_h`` = 1/h (1/length)."""
+    nz, ny, nx = out.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                out[k, j, i] = (
+                    u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i]
+                ) * inv_h
+
+
+@jit(parallel=True)
+def scaled_divergence(u, v, w, scale, out, partial):
+    """``out = scale * (net outflow of the cell faces)``; returns sum(out**2) (deterministic).
+
+    With ``scale = 1/h`` this is the divergence; the pressure solver uses it to form its
+    right-hand side directly.
+    """
+    nz, ny, nx = out.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                d = (u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i]) * scale
+                out[k, j, i] = d
+                acc += d * d
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def divergence_max(u, v, w, inv_h):
+    """max over cells of |div u| (1/time); NaN if any cell's divergence is NaN.  No allocation."""
+    nz = w.shape[0] - 1
+    ny = v.shape[1] - 1
+    nx = u.shape[2] - 1
+    m = 0.0
+    nans = 0
+    for k in prange(nz):
+        mk = 0.0
+        nk = 0
+        for j in range(ny):
+            for i in range(nx):
+                d = abs(u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i])
+                mk = max(mk, d)
+                nk += d != d
+        m = max(m, mk)
+        nans += nk
+    if nans > 0:
+        return np.nan
+    return m * inv_h
+
+
+@jit(parallel=True)
+def enforce_walls(u, v, w):
+    """Zero the wall-normal faces: u at x = 0 and x = Lx, v at y = 0 and y = Ly, w at z = 0.
+
+    The open top face ``w[nz]`` is left as it is.
+    """
+    nzu, nyu, nxu = u.shape
+    nx = nxu - 1
+    ny = v.shape[1] - 1
+    for k in prange(nzu):
+        for j in range(nyu):
+            u[k, j, 0] = 0.0
+            u[k, j, nx] = 0.0
+        for i in range(v.shape[2]):
+            v[k, 0, i] = 0.0
+            v[k, ny, i] = 0.0
+    for j in range(w.shape[1]):
+        for i in range(w.shape[2]):
+            w[0, j, i] = 0.0
+
+
+@jit(parallel=True)
+def subtract_gradient(u, v, w, p, scale):
+    """``u -= scale * grad_h p`` on the interior faces and the open top; ``scale = dt / (rho h)``.
+
+    Face differences of the cell pressure p (pressure units); above the top layer the
+    ghost pressure is 0, so ``w[nz] -= scale * (0 - p[nz - 1])``.  Wall faces are untouched.
+    """
+    nz, ny, nx = p.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(1, nx):
+                u[k, j, i] -= scale * (p[k, j, i] - p[k, j, i - 1])
+        for j in range(1, ny):
+            for i in range(nx):
+                v[k, j, i] -= scale * (p[k, j, i] - p[k, j - 1, i])
+        if k > 0:
+            for j in range(ny):
+                for i in range(nx):
+                    w[k, j, i] -= scale * (p[k, j, i] - p[k - 1, j, i])
+        else:
+            # slab 0 has no interior w face; it takes the open top face, which no other slab writes
+            for j in range(ny):
+                for i in range(nx):
+                    w[nz, j, i] -= scale * (0.0 - p[nz - 1, j, i])
+
+
+@jit(parallel=True)
+def dot(a, b, partial):
+    """sum(a * b) over two (nz, ny, nx) arrays, bit-identical for any thread count."""
+    nz, ny, nx = a.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                acc += a[k, j, i] * b[k, j, i]
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit
+def norm2(a, partial):
+    """Euclidean norm sqrt(sum(a**2)) of an (nz, ny, nx) array, deterministic."""
+    return np.sqrt(dot(a, a, partial))

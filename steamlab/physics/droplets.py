@@ -1,0 +1,421 @@
+"""Steam droplets on the grid: deposit (stage 1), phase change (stage 2), motion (stage 6).
+
+MODEL.md section 3.  Units are the thesis's grid units: lengths in h, densities (T is a
+temperature, qv and steam are water mass per volume), droplet masses in density x
+volume, so a cell holds ``steam * h**3`` of condensed water.
+
+Phase change (eqs. 2.8-2.9 with decisions 5 and 6): per cell
+q_s = min(S_a exp(-S_b / (T + S_s)), qv + qc), C = min(1, alpha dt) (qv - q_s), and
+C = max(C, -qc) when qv < q_s.  Condensation spawns droplets of ``particle_mass``
+each, floor(n) of them plus one more with probability frac(n), n = C h^3 /
+particle_mass; evaporation takes |C| h^3 off the cell's droplets in index order.
+Vapour, temperature and steam are updated with the mass actually moved, so
+vapour + droplet mass is conserved to round-off and T changes by exactly Q times the
+condensed density.  When the droplet arrays are full, condensate that finds no slot
+stays vapour and is reported as ``capped_mass`` (slots go to cells in increasing cell
+index, i.e. bottom layer first); no mass is ever dropped.
+
+All per-cell and per-droplet work is in numba kernels; every parallel loop writes
+disjoint cells or droplets, and every sum is serial, so results depend only on the
+seed and the step number, not on the thread count.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import prange
+
+from steamlab.grid import MacGrid
+from steamlab.kernels.interp import sample_velocity
+from steamlab.kernels.jit import jit
+from steamlab.physics.rng import uniform
+from steamlab.physics.saturation import saturation_density
+from steamlab.state import Droplets
+
+# A droplet left with less than this fraction of particle_mass after evaporation is
+# taken whole, so round-off never leaves near-massless droplets behind; the extra mass
+# is accounted like the rest, so conservation stays exact.
+_GHOST_FRACTION = 1e-9
+
+
+@dataclass
+class PhaseStats:
+    """One phase-change stage: masses (density x volume) moved and droplets created/deleted."""
+
+    condensed_mass: float = 0.0
+    evaporated_mass: float = 0.0
+    spawned: int = 0
+    removed: int = 0
+    capped_mass: float = 0.0
+
+
+@dataclass
+class MotionStats:
+    """One motion stage: mass and count of droplets that left through the top or fell into the water."""
+
+    top_mass: float = 0.0
+    top_count: int = 0
+    water_mass: float = 0.0
+    water_count: int = 0
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@jit(inline="always")
+def _axis_index(x, inv_h, n):
+    i = int(math.floor(x * inv_h))
+    if i < 0:
+        return 0
+    if i > n - 1:
+        return n - 1
+    return i
+
+
+@jit
+def _sort_by_cell(x, y, z, n, inv_h, nx, ny, nz, cell_of, cell_count, cell_start, order):
+    """Stable counting sort of the first n droplets by cell (serial: O(n + ncells))."""
+    ncells = nx * ny * nz
+    for c in range(ncells + 1):
+        cell_count[c] = 0
+    for p in range(n):
+        i = _axis_index(x[p], inv_h, nx)
+        j = _axis_index(y[p], inv_h, ny)
+        k = _axis_index(z[p], inv_h, nz)
+        c = (k * ny + j) * nx + i
+        cell_of[p] = c
+        cell_count[c] += 1
+    s = 0
+    for c in range(ncells):
+        cell_start[c] = s
+        s += cell_count[c]
+        cell_count[c] = 0
+    cell_start[ncells] = s
+    for p in range(n):
+        c = cell_of[p]
+        order[cell_start[c] + cell_count[c]] = p
+        cell_count[c] += 1
+
+
+@jit(parallel=True)
+def _deposit_steam(m, order, cell_start, vol, steam):
+    """steam[cell] = sum of the cell's droplet masses (in index order) / h^3."""
+    nz, ny, nx = steam.shape
+    for c in prange(nx * ny * nz):
+        s = 0.0
+        for q in range(cell_start[c], cell_start[c + 1]):
+            s += m[order[q]]
+        i = c % nx
+        j = (c // nx) % ny
+        k = c // (nx * ny)
+        steam[k, j, i] = s / vol
+
+
+@jit(parallel=True)
+def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q,
+                               pm, vol, seed, step, spawn_count, evap_mass, died):
+    """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6)."""
+    nz, ny, nx = T.shape
+    ghost = _GHOST_FRACTION * pm
+    for c in prange(nx * ny * nz):
+        i = c % nx
+        j = (c // nx) % ny
+        k = c // (nx * ny)
+        qvc = qv[k, j, i]
+        qcc = steam[k, j, i]
+        qs = min(saturation_density(T[k, j, i], S_a, S_b, S_s), qvc + qcc)
+        excess = qvc - qs
+        amount = rate * excess
+        if excess < 0.0:
+            amount = max(amount, -qcc)
+        spawn_count[c] = 0
+        evap_mass[c] = 0.0
+        died[c] = 0
+        if amount > 0.0:
+            nf = amount * vol / pm
+            cnt = int(math.floor(nf))
+            if uniform(seed, step, c, 0) < nf - cnt:
+                cnt += 1
+            # never condense more vapour than the cell holds
+            cap = int(math.floor(qvc * vol / pm))
+            if cnt > cap:
+                cnt = cap
+            while cnt > 0 and cnt * pm / vol > qvc:
+                cnt -= 1
+            spawn_count[c] = cnt
+        elif amount < 0.0:
+            remaining = -amount * vol
+            removed = 0.0
+            nd = 0
+            for q in range(cell_start[c], cell_start[c + 1]):
+                if remaining <= 0.0:
+                    break
+                p = order[q]
+                mp = m[p]
+                take = min(mp, remaining)
+                left = mp - take
+                if left <= ghost:
+                    take = mp
+                    left = 0.0
+                m[p] = left
+                removed += take
+                remaining -= take
+                if left == 0.0:
+                    nd += 1
+            if removed > 0.0:
+                r = removed / vol
+                qv[k, j, i] = qvc + r
+                T[k, j, i] -= Q * r
+                steam[k, j, i] = qcc - r
+            evap_mass[c] = removed
+            died[c] = nd
+
+
+@jit
+def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count, evap_mass, died,
+                                spawn_start, granted):
+    """Serial: sum the evaporation, delete massless droplets (stable), give each cell its slots.
+
+    Slots are handed out in increasing cell index; a cell that finds the arrays full
+    gets fewer than it asked for.  Returns (n_alive, n_spawn, n_capped, evaporated, n_died).
+    """
+    ncells = spawn_count.shape[0]
+    evaporated = 0.0
+    n_died = 0
+    for c in range(ncells):
+        evaporated += evap_mass[c]
+        n_died += died[c]
+    w = n
+    if n_died > 0:
+        w = 0
+        for p in range(n):
+            if m[p] > 0.0:
+                if w != p:
+                    x[w] = x[p]
+                    y[w] = y[p]
+                    z[w] = z[p]
+                    vx[w] = vx[p]
+                    vy[w] = vy[p]
+                    vz[w] = vz[p]
+                    m[w] = m[p]
+                w += 1
+        n_died = n - w
+    free = capacity - w
+    s = 0
+    n_capped = 0
+    for c in range(ncells):
+        cnt = spawn_count[c]
+        g = min(cnt, free - s)
+        if g < 0:
+            g = 0
+        spawn_start[c] = s
+        granted[c] = g
+        s += g
+        n_capped += cnt - g
+    spawn_start[ncells] = s
+    return w, s, n_capped, evaporated, n_died
+
+
+@jit(parallel=True)
+def _phase_spawn(T, qv, steam, u, v, w, x, y, z, vx, vy, vz, m, n0, spawn_start, granted,
+                 Q, pm, h, vol, seed, step):
+    """Write each cell's new droplets into its slot range; update qv, T and steam with their mass."""
+    nz, ny, nx = T.shape
+    inv_h = 1.0 / h
+    for c in prange(nx * ny * nz):
+        g = granted[c]
+        if g == 0:
+            continue
+        i = c % nx
+        j = (c // nx) % ny
+        k = c // (nx * ny)
+        base = n0 + spawn_start[c]
+        for s in range(g):
+            p = base + s
+            px = (i + uniform(seed, step, c, 3 * s + 1)) * h
+            py = (j + uniform(seed, step, c, 3 * s + 2)) * h
+            pz = (k + uniform(seed, step, c, 3 * s + 3)) * h
+            ax, ay, az = sample_velocity(u, v, w, px, py, pz, inv_h)
+            x[p] = px
+            y[p] = py
+            z[p] = pz
+            vx[p] = ax
+            vy[p] = ay
+            vz[p] = az
+            m[p] = pm
+        r = g * pm / vol
+        qv[k, j, i] -= r
+        T[k, j, i] += Q * r
+        steam[k, j, i] += r
+
+
+@jit(parallel=True)
+def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, fate):
+    """Position += velocity dt; reflect at the side walls (normal velocity -> 0); mark top (1) / water (2) leavers."""
+    for p in prange(n):
+        px = x[p] + vx[p] * dt
+        py = y[p] + vy[p] * dt
+        pz = z[p] + vz[p] * dt
+        if px < 0.0:
+            px = -px
+            vx[p] = 0.0
+        elif px > Lx:
+            px = 2.0 * Lx - px
+            vx[p] = 0.0
+        if py < 0.0:
+            py = -py
+            vy[p] = 0.0
+        elif py > Ly:
+            py = 2.0 * Ly - py
+            vy[p] = 0.0
+        # a step longer than the box overshoots the reflection: clamp
+        px = min(max(px, 0.0), Lx)
+        py = min(max(py, 0.0), Ly)
+        x[p] = px
+        y[p] = py
+        z[p] = pz
+        if pz >= Lz:
+            fate[p] = 1
+        elif pz < 0.0:
+            fate[p] = 2
+        else:
+            fate[p] = 0
+
+
+@jit
+def _compact_leavers(x, y, z, vx, vy, vz, m, n, fate):
+    """Serial stable compaction of the droplets with fate 0; returns (n_alive, top_mass, top_count, water_mass, water_count)."""
+    w = 0
+    top_mass = 0.0
+    water_mass = 0.0
+    top_count = 0
+    water_count = 0
+    for p in range(n):
+        f = fate[p]
+        if f == 0:
+            if w != p:
+                x[w] = x[p]
+                y[w] = y[p]
+                z[w] = z[p]
+                vx[w] = vx[p]
+                vy[w] = vy[p]
+                vz[w] = vz[p]
+                m[w] = m[p]
+            w += 1
+        elif f == 1:
+            top_mass += m[p]
+            top_count += 1
+        else:
+            water_mass += m[p]
+            water_count += 1
+    return w, top_mass, top_count, water_mass, water_count
+
+
+# ---------------------------------------------------------------- the stage object
+
+
+def _check(cond: bool, key: str, msg: str) -> None:
+    if not cond:
+        raise ValueError(f"{key}: {msg}")
+
+
+class DropletPhysics:
+    """Deposit, phase change and motion of the steam droplets of one run (MODEL.md section 3, stages 1, 2, 6).
+
+    ``alpha`` is the condensation rate (1/time, decision 5), ``S_a, S_b, S_s`` the
+    saturation constants of (2.9), ``Q`` the latent heat (temperature rise per unit
+    condensed density), ``particle_mass`` the mass of a new droplet, ``seed`` the
+    random seed of the spawn positions.  All work arrays are allocated here.
+    """
+
+    def __init__(self, grid: MacGrid, droplets: Droplets, alpha: float, S_a: float, S_b: float,
+                 S_s: float, Q: float, particle_mass: float, seed: int):
+        fin = math.isfinite
+        _check(fin(alpha) and alpha >= 0, "scene.alpha", f"condensation rate must be finite and >= 0, got {alpha!r}")
+        _check(fin(S_a) and S_a >= 0, "scene.S_a", f"saturation scale must be finite and >= 0, got {S_a!r}")
+        _check(fin(S_b) and S_b >= 0, "scene.S_b", f"saturation exponent must be finite and >= 0, got {S_b!r}")
+        _check(fin(S_s), "scene.S_s", f"saturation temperature offset must be finite, got {S_s!r}")
+        _check(fin(Q) and Q >= 0, "scene.Q", f"latent heat must be finite and >= 0, got {Q!r}")
+        _check(fin(particle_mass) and particle_mass > 0, "scene.particle_mass",
+               f"droplet mass must be finite and > 0, got {particle_mass!r}")
+        _check(isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2 ** 63, "seed",
+               f"must be an integer in [0, 2**63), got {seed!r}")
+        self.grid = grid
+        self.droplets = droplets
+        self.alpha = float(alpha)
+        self.S_a = float(S_a)
+        self.S_b = float(S_b)
+        self.S_s = float(S_s)
+        self.Q = float(Q)
+        self.particle_mass = float(particle_mass)
+        self.seed = int(seed)
+        ncells = grid.ncells
+        cap = droplets.capacity
+        # counting sort of the droplets by cell (valid from deposit() to the next phase_change()/move())
+        self.cell_start = np.zeros(ncells + 1, dtype=np.int64)
+        self.cell_count = np.zeros(ncells + 1, dtype=np.int64)
+        self.order = np.zeros(cap, dtype=np.int64)
+        self.cell_of = np.zeros(cap, dtype=np.int64)
+        # per-cell phase-change work arrays
+        self.spawn_count = np.zeros(ncells, dtype=np.int64)
+        self.spawn_start = np.zeros(ncells + 1, dtype=np.int64)
+        self.granted = np.zeros(ncells, dtype=np.int64)
+        self.evap_mass = np.zeros(ncells, dtype=np.float64)
+        self.died = np.zeros(ncells, dtype=np.int64)
+        # per-droplet fate in move(): 0 stays, 1 left through the top, 2 fell into the water
+        self.fate = np.zeros(cap, dtype=np.uint8)
+        self._sorted_n = -1
+
+    def deposit(self, steam: np.ndarray) -> None:
+        """Stage 1: steam[cell] = (sum of its droplets' masses) / h^3; rebuild the stable cell sort."""
+        g, d = self.grid, self.droplets
+        _sort_by_cell(d.x, d.y, d.z, d.n, 1.0 / g.h, g.nx, g.ny, g.nz,
+                      self.cell_of, self.cell_count, self.cell_start, self.order)
+        _deposit_steam(d.m, self.order, self.cell_start, g.cell_volume, steam)
+        self._sorted_n = d.n
+
+    def phase_change(self, T: np.ndarray, qv: np.ndarray, steam: np.ndarray, u: np.ndarray,
+                     v: np.ndarray, w: np.ndarray, dt: float, step: int) -> PhaseStats:
+        """Stage 2: condense or evaporate per cell, in place on T, qv, steam and the droplets.
+
+        ``steam`` must be the one filled by :meth:`deposit` for the current droplets;
+        ``step`` selects the random numbers (draws are a function of seed, step, cell).
+        """
+        d, g = self.droplets, self.grid
+        if self._sorted_n != d.n:
+            raise RuntimeError("DropletPhysics.phase_change needs deposit(steam) first, on the current droplets")
+        if not dt >= 0:
+            raise ValueError(f"run.dt must be >= 0, got {dt!r}")
+        self._sorted_n = -1
+        rate = min(1.0, self.alpha * dt)
+        vol = g.cell_volume
+        pm = self.particle_mass
+        _phase_evaporate_and_count(T, qv, steam, d.m, self.order, self.cell_start, rate,
+                                   self.S_a, self.S_b, self.S_s, self.Q, pm, vol, self.seed, int(step),
+                                   self.spawn_count, self.evap_mass, self.died)
+        n0, n_spawn, n_capped, evaporated, n_died = _phase_compact_and_allocate(
+            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, d.capacity, self.spawn_count,
+            self.evap_mass, self.died, self.spawn_start, self.granted)
+        if n_spawn > 0:
+            _phase_spawn(T, qv, steam, u, v, w, d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, n0,
+                         self.spawn_start, self.granted, self.Q, pm, g.h, vol, self.seed, int(step))
+        d.n = int(n0 + n_spawn)
+        return PhaseStats(condensed_mass=n_spawn * pm, evaporated_mass=float(evaporated),
+                          spawned=int(n_spawn), removed=int(n_died), capped_mass=n_capped * pm)
+
+    def move(self, dt: float) -> MotionStats:
+        """Stage 6: position += velocity dt; remove droplets leaving the top or falling below z = 0.
+
+        Side walls reflect the position back inside [0, L] and zero the normal velocity.
+        """
+        d, g = self.droplets, self.grid
+        self._sorted_n = -1
+        Lx, Ly, Lz = g.extent
+        _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, self.fate)
+        n, top_mass, top_count, water_mass, water_count = _compact_leavers(
+            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, self.fate)
+        d.n = int(n)
+        return MotionStats(top_mass=float(top_mass), top_count=int(top_count),
+                           water_mass=float(water_mass), water_count=int(water_count))

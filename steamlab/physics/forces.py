@@ -1,0 +1,188 @@
+"""Body forces on the MAC velocity (stage 3 of MODEL.md section 3, before advection).
+
+- Buoyancy (2.3), Boussinesq: B = k_b (T - T_a) / T_a along +z, divided by rho
+  (MODEL.md decision 2), applied on the w faces with T averaged from the two cells.
+- External force f (e.g. wind), a constant acceleration vector, divided by rho.
+- Vorticity confinement (appendix A): omega = curl v, N = grad|omega| / |grad|omega||,
+  f_conf = epsilon h (N x omega), computed at cell centres and averaged onto faces.
+
+All in grid units; each term is a separate object so a scene that switches one off
+does not pay for it.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from ..grid import MacGrid
+from ..kernels.jit import jit
+
+
+@jit(parallel=True)
+def _buoyancy(w, T, coef, T_a, dt):
+    nz1, ny, nx = w.shape
+    nz = nz1 - 1
+    for k in prange(1, nz + 1):
+        for j in range(ny):
+            for i in range(nx):
+                if k < nz:
+                    Tf = 0.5 * (T[k - 1, j, i] + T[k, j, i])
+                else:
+                    Tf = T[nz - 1, j, i]
+                w[k, j, i] += dt * coef * (Tf - T_a)
+
+
+class Buoyancy:
+    """w += dt k_b (T - T_a) / (T_a rho) on the interior and top w faces."""
+
+    def __init__(self, k_b: float, T_a: float, rho: float):
+        if T_a <= 0:
+            raise ValueError(f"scene.T_a must be > 0 (buoyancy divides by it), got {T_a}")
+        if rho <= 0:
+            raise ValueError(f"scene.rho must be > 0, got {rho}")
+        self.coef = k_b / (T_a * rho)
+        self.T_a = T_a
+
+    def apply(self, state, dt: float) -> None:
+        _buoyancy(state.w, state.T, self.coef, self.T_a, dt)
+
+
+@jit(parallel=True)
+def _external(u, v, w, fx, fy, fz, dt):
+    nz, ny, nx = u.shape[0], u.shape[1], u.shape[2] - 1
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(1, nx):
+                u[k, j, i] += dt * fx
+    for k in prange(nz):
+        for j in range(1, ny):
+            for i in range(nx):
+                v[k, j, i] += dt * fy
+    for k in prange(1, nz + 1):
+        for j in range(ny):
+            for i in range(nx):
+                w[k, j, i] += dt * fz
+
+
+class ExternalForce:
+    """A constant acceleration f / rho on every non-wall face (wind, MODEL.md (2.2))."""
+
+    def __init__(self, force, rho: float):
+        self.f = tuple(float(c) / rho for c in force)
+
+    def apply(self, state, dt: float) -> None:
+        fx, fy, fz = self.f
+        _external(state.u, state.v, state.w, fx, fy, fz, dt)
+
+
+@jit(parallel=True)
+def _centre_velocity(u, v, w, cx, cy, cz):
+    nz, ny, nx = cx.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                cx[k, j, i] = 0.5 * (u[k, j, i] + u[k, j, i + 1])
+                cy[k, j, i] = 0.5 * (v[k, j, i] + v[k, j + 1, i])
+                cz[k, j, i] = 0.5 * (w[k, j, i] + w[k + 1, j, i])
+
+
+@jit(inline="always")
+def _d(a, k, j, i, axis, inv_h):
+    """Central difference of a along axis at cell (k,j,i), one-sided at the array ends."""
+    nz, ny, nx = a.shape
+    if axis == 0:
+        lo = i - 1 if i > 0 else i
+        hi = i + 1 if i < nx - 1 else i
+        if hi == lo:
+            return 0.0
+        return (a[k, j, hi] - a[k, j, lo]) * inv_h / (hi - lo)
+    if axis == 1:
+        lo = j - 1 if j > 0 else j
+        hi = j + 1 if j < ny - 1 else j
+        if hi == lo:
+            return 0.0
+        return (a[k, hi, i] - a[k, lo, i]) * inv_h / (hi - lo)
+    lo = k - 1 if k > 0 else k
+    hi = k + 1 if k < nz - 1 else k
+    if hi == lo:
+        return 0.0
+    return (a[hi, j, i] - a[lo, j, i]) * inv_h / (hi - lo)
+
+
+@jit(parallel=True)
+def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h):
+    nz, ny, nx = cx.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                a = _d(cz, k, j, i, 1, inv_h) - _d(cy, k, j, i, 2, inv_h)
+                b = _d(cx, k, j, i, 2, inv_h) - _d(cz, k, j, i, 0, inv_h)
+                c = _d(cy, k, j, i, 0, inv_h) - _d(cx, k, j, i, 1, inv_h)
+                ox[k, j, i] = a
+                oy[k, j, i] = b
+                oz[k, j, i] = c
+                mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
+
+
+@jit(parallel=True)
+def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h):
+    nz, ny, nx = mag.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                ex = _d(mag, k, j, i, 0, inv_h)
+                ey = _d(mag, k, j, i, 1, inv_h)
+                ez = _d(mag, k, j, i, 2, inv_h)
+                norm = np.sqrt(ex * ex + ey * ey + ez * ez)
+                if norm > 1e-30:
+                    ex /= norm
+                    ey /= norm
+                    ez /= norm
+                else:
+                    ex = 0.0
+                    ey = 0.0
+                    ez = 0.0
+                a = ox[k, j, i]
+                b = oy[k, j, i]
+                c = oz[k, j, i]
+                fx[k, j, i] = eps_h * (ey * c - ez * b)
+                fy[k, j, i] = eps_h * (ez * a - ex * c)
+                fz[k, j, i] = eps_h * (ex * b - ey * a)
+
+
+@jit(parallel=True)
+def _faces_from_centres(u, v, w, fx, fy, fz, dt):
+    nz, ny, nx = fx.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(1, nx):
+                u[k, j, i] += dt * 0.5 * (fx[k, j, i - 1] + fx[k, j, i])
+    for k in prange(nz):
+        for j in range(1, ny):
+            for i in range(nx):
+                v[k, j, i] += dt * 0.5 * (fy[k, j - 1, i] + fy[k, j, i])
+    for k in prange(1, nz + 1):
+        for j in range(ny):
+            for i in range(nx):
+                if k < nz:
+                    w[k, j, i] += dt * 0.5 * (fz[k - 1, j, i] + fz[k, j, i])
+                else:
+                    w[k, j, i] += dt * fz[nz - 1, j, i]
+
+
+class VorticityConfinement:
+    """f_conf = epsilon h (N x omega) (Fedkiw, Stam, Jensen 2001), work arrays preallocated."""
+
+    def __init__(self, grid: MacGrid, epsilon: float, dtype=np.float64):
+        if epsilon < 0:
+            raise ValueError(f"scene.epsilon (vorticity confinement) must be >= 0, got {epsilon}")
+        self.eps_h = epsilon * grid.h
+        self.inv_h = 1.0 / grid.h
+        self.work = [np.zeros(grid.shape, dtype=dtype) for _ in range(10)]
+
+    def apply(self, state, dt: float) -> None:
+        cx, cy, cz, ox, oy, oz, mag, fx, fy, fz = self.work
+        _centre_velocity(state.u, state.v, state.w, cx, cy, cz)
+        _vorticity(cx, cy, cz, ox, oy, oz, mag, self.inv_h)
+        _confinement_force(ox, oy, oz, mag, fx, fy, fz, self.eps_h, self.inv_h)
+        _faces_from_centres(state.u, state.v, state.w, fx, fy, fz, dt)

@@ -1,0 +1,351 @@
+"""Pressure projection by incomplete-Cholesky preconditioned conjugate gradients (thesis A.3).
+
+The pressure p (cell centres, pressure units) solves
+
+    lap_h p = (rho / dt) div_h u*,   dp/dn = 0 at the walls,   p = 0 in the ghost cell above the top,
+
+and the velocity becomes divergence free by ``u -= dt / (rho h) * (face difference of p)``.
+With the 7-point stencil written as the symmetric positive-definite matrix A = -h^2 lap_h
+(diagonal: number of neighbouring cells, +1 for a top-layer cell whose ghost is Dirichlet;
+-1 to each neighbouring cell) the system is
+
+    A p = b,   b = -(h^2 rho / dt) div_h u* = -(h rho / dt) * (net face outflow of u*).
+
+The divergence left after the gradient step is (dt / (rho h^2)) (A p - b), so the relative
+residual ||b - A p||_2 / ||b||_2 is also the relative L2 norm of the divergence left over.
+
+The preconditioner is IC(0): M = (E + L) E^-1 (E + L^T), L the strictly lower part of A and
+E the diagonal with E_c = A_cc - sum over lower neighbours n of 1 / E_n, so that M has A's
+sparsity and A's diagonal.  A depends on the grid only, so E is computed once per grid.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import prange
+
+from steamlab.grid import MacGrid
+from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import enforce_walls, scaled_divergence, subtract_gradient, sum_partials
+from steamlab.registry import register
+from steamlab.types import SolveStats
+
+_MAX_RESTARTS = 4
+
+
+@jit
+def ic0_factor(inv_e):
+    """Fill ``inv_e`` (nz, ny, nx) with 1 / E, the IC(0) diagonal of A (dimensionless)."""
+    nz, ny, nx = inv_e.shape
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                d = 0.0
+                lower = 0.0
+                if i > 0:
+                    d += 1.0
+                    lower += inv_e[k, j, i - 1]
+                if i < nx - 1:
+                    d += 1.0
+                if j > 0:
+                    d += 1.0
+                    lower += inv_e[k, j - 1, i]
+                if j < ny - 1:
+                    d += 1.0
+                if k > 0:
+                    d += 1.0
+                    lower += inv_e[k - 1, j, i]
+                # +1 for the cell above, or for the p = 0 ghost above the top layer
+                d += 1.0
+                inv_e[k, j, i] = 1.0 / (d - lower)
+
+
+@jit(parallel=True)
+def matvec_dot(x, out, partial):
+    """``out = A x``; returns x . (A x), deterministic."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                c = x[k, j, i]
+                s = 0.0
+                if i > 0:
+                    s += c - x[k, j, i - 1]
+                if i < nx - 1:
+                    s += c - x[k, j, i + 1]
+                if j > 0:
+                    s += c - x[k, j - 1, i]
+                if j < ny - 1:
+                    s += c - x[k, j + 1, i]
+                if k > 0:
+                    s += c - x[k - 1, j, i]
+                if k < nz - 1:
+                    s += c - x[k + 1, j, i]
+                else:
+                    s += c
+                out[k, j, i] = s
+                acc += c * s
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def residual(b, x, r, partial):
+    """``r = b - A x``; returns ||r||^2, deterministic."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                c = x[k, j, i]
+                s = 0.0
+                if i > 0:
+                    s += c - x[k, j, i - 1]
+                if i < nx - 1:
+                    s += c - x[k, j, i + 1]
+                if j > 0:
+                    s += c - x[k, j - 1, i]
+                if j < ny - 1:
+                    s += c - x[k, j + 1, i]
+                if k > 0:
+                    s += c - x[k - 1, j, i]
+                if k < nz - 1:
+                    s += c - x[k + 1, j, i]
+                else:
+                    s += c
+                rc = b[k, j, i] - s
+                r[k, j, i] = rc
+                acc += rc * rc
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def _step_x_r(x, r, s, q, alpha, partial):
+    """``x += alpha s``, ``r -= alpha q``; returns ||r||^2, deterministic."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                x[k, j, i] += alpha * s[k, j, i]
+                rc = r[k, j, i] - alpha * q[k, j, i]
+                r[k, j, i] = rc
+                acc += rc * rc
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def _step_s(s, z, beta):
+    """``s = z + beta s`` (new search direction)."""
+    nz, ny, nx = s.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                s[k, j, i] = z[k, j, i] + beta * s[k, j, i]
+
+
+@jit(parallel=True)
+def _copy(src, dst):
+    nz, ny, nx = src.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                dst[k, j, i] = src[k, j, i]
+
+
+@jit
+def ic0_apply(inv_e, r, z):
+    """``z = M^-1 r`` by the IC(0) forward and backward substitutions; returns r . z.
+
+    Sequential (the substitutions are recursive), so the sum is deterministic.
+    """
+    nz, ny, nx = r.shape
+    # forward: (E + L) q = r, q stored in z
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                t = r[k, j, i]
+                if i > 0:
+                    t += z[k, j, i - 1]
+                if j > 0:
+                    t += z[k, j - 1, i]
+                if k > 0:
+                    t += z[k - 1, j, i]
+                z[k, j, i] = t * inv_e[k, j, i]
+    # backward: (E + L^T) z = E q
+    rz = 0.0
+    for k in range(nz - 1, -1, -1):
+        for j in range(ny - 1, -1, -1):
+            for i in range(nx - 1, -1, -1):
+                t = 0.0
+                if i < nx - 1:
+                    t += z[k, j, i + 1]
+                if j < ny - 1:
+                    t += z[k, j + 1, i]
+                if k < nz - 1:
+                    t += z[k + 1, j, i]
+                zc = z[k, j, i] + t * inv_e[k, j, i]
+                z[k, j, i] = zc
+                rz += r[k, j, i] * zc
+    return rz
+
+
+@jit
+def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
+    """Solve A x = b in place by IC(0)-preconditioned CG; returns (iterations, ||b - A x|| / ||b||).
+
+    ``bb`` = ||b||^2 > 0.  Stops when the true relative residual is <= ``tol`` or after
+    ``max_iter`` iterations.  When the recursively updated residual has drifted from the
+    true one, CG restarts from the true residual (at most a few times).
+    """
+    target = tol * tol * bb
+    rr = np.inf
+    if warm:
+        rr = residual(b, x, r, partial)
+    if not (rr <= bb):
+        # a warm start worse than x = 0 (or not finite) is dropped
+        x[:] = 0.0
+        _copy(b, r)
+        rr = bb
+    it = 0
+    restarts = 0
+    while rr > target and it < max_iter and restarts <= _MAX_RESTARTS:
+        restarts += 1
+        rz = ic0_apply(inv_e, r, z)
+        _copy(z, s)
+        while it < max_iter:
+            sq = matvec_dot(s, q, partial)
+            if not (sq > 0.0):
+                break
+            alpha = rz / sq
+            rr = _step_x_r(x, r, s, q, alpha, partial)
+            it += 1
+            if not (rr > target):
+                break
+            rz_new = ic0_apply(inv_e, r, z)
+            _step_s(s, z, rz_new / rz)
+            rz = rz_new
+        rr = residual(b, x, r, partial)
+        if rr != rr:
+            break
+    return it, math.sqrt(rr / bb)
+
+
+@jit
+def apply_poisson_matrix(x, out):
+    """``out = A x`` with A the projection matrix (7-point -h^2 lap_h, walls Neumann, top ghost 0)."""
+    partial = np.empty(x.shape[0])
+    matvec_dot(x, out, partial)
+    return out
+
+
+class _Workspace:
+    """Every array the solver needs for one grid: rhs, CG vectors, IC(0) diagonal, partial sums."""
+
+    def __init__(self, grid: MacGrid):
+        self.grid = grid
+        shape = grid.shape
+        self.b = np.zeros(shape)
+        self.r = np.zeros(shape)
+        self.z = np.zeros(shape)
+        self.s = np.zeros(shape)
+        self.q = np.zeros(shape)
+        self.x = np.zeros(shape)  # float64 pressure, used when the caller's p is not float64
+        self.inv_e = np.zeros(shape)
+        self.partial = np.zeros(grid.nz)
+        ic0_factor(self.inv_e)
+
+    def solve(self, p, bb: float, tol: float, max_iter: int, warm: bool) -> tuple[int, float]:
+        x = p if p.dtype == np.float64 and p.flags.c_contiguous else self.x
+        if x is not p:
+            x[...] = p
+        it, res = pcg(self.b, bb, x, self.r, self.z, self.s, self.q, self.inv_e, self.partial,
+                      float(tol), int(max_iter), bool(warm))
+        if x is not p:
+            p[...] = x
+        return int(it), float(res)
+
+
+def _check_solver_params(tol, max_iter) -> None:
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise ValueError(f"pressure.tol must be a finite number > 0 (a relative residual), got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ValueError(f"pressure.max_iter must be an integer >= 1, got {max_iter!r}")
+
+
+def solve_poisson(grid: MacGrid, b: np.ndarray, p: np.ndarray, tol: float = 1e-10,
+                  max_iter: int = 10000, warm_start: bool = True) -> SolveStats:
+    """Solve A p = b in place (A as in the module docstring, dimensionless; b and p cell arrays).
+
+    ``p`` is the initial guess when ``warm_start``.  Allocates a workspace on every call,
+    so it is meant for tests and analysis; the stepper uses :class:`IccgSolver`.
+    """
+    t0 = time.perf_counter()
+    _check_solver_params(tol, max_iter)
+    if b.shape != grid.shape or p.shape != grid.shape:
+        raise ValueError(f"b and p must have the cell shape {grid.shape}, got {b.shape} and {p.shape}")
+    ws = _Workspace(grid)
+    ws.b[...] = b
+    bb = float(np.dot(ws.b.ravel(), ws.b.ravel()))
+    if bb == 0.0:
+        p[...] = 0.0
+        return SolveStats(0, 0.0, True, time.perf_counter() - t0)
+    if not math.isfinite(bb):
+        return SolveStats(0, math.nan, False, time.perf_counter() - t0)
+    it, res = ws.solve(p, bb, tol, max_iter, warm_start)
+    return SolveStats(it, res, res <= tol, time.perf_counter() - t0)
+
+
+@dataclass
+class IccgParams:
+    name: str = "iccg"
+    tol: float = 1e-6
+    max_iter: int = 1000
+    warm_start: bool = True
+
+
+@register("pressure", "iccg", IccgParams)
+class IccgSolver:
+    """Incomplete-Cholesky (IC(0)) preconditioned conjugate gradients for the pressure projection."""
+
+    def __init__(self, params: IccgParams, grid: MacGrid | None = None, **context):
+        _check_solver_params(params.tol, params.max_iter)
+        self.params = params
+        self._ws = _Workspace(grid) if grid is not None else None
+
+    def _workspace(self, grid: MacGrid) -> _Workspace:
+        if self._ws is None or self._ws.grid != grid:
+            self._ws = _Workspace(grid)
+        return self._ws
+
+    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
+        """Make (u, v, w) discretely divergence free in place; ``p`` receives the pressure.
+
+        ``dt`` time step (time), ``rho`` air density (mass / length^3).  ``p`` is the warm
+        start when ``params.warm_start``.  dt == 0 or a zero divergence change nothing
+        (apart from zeroing the wall faces) and report 0 iterations.
+        """
+        t0 = time.perf_counter()
+        if not (dt >= 0.0 and math.isfinite(dt)):
+            raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
+        if not (rho > 0.0 and math.isfinite(rho)):
+            raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
+        if dt == 0.0:
+            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
+        ws = self._workspace(grid)
+        enforce_walls(u, v, w)
+        bb = scaled_divergence(u, v, w, -grid.h * rho / dt, ws.b, ws.partial)
+        if bb == 0.0:
+            p[...] = 0.0
+            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
+        if not math.isfinite(bb):
+            return SolveStats(0, math.nan, False, time.perf_counter() - t0)
+        it, res = ws.solve(p, bb, self.params.tol, self.params.max_iter, self.params.warm_start)
+        subtract_gradient(u, v, w, p, dt / (rho * grid.h))
+        return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)

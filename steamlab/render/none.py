@@ -1,0 +1,22 @@
+"""``render=none``: no frames (the ray caster arrives with the render issue)."""
+from dataclasses import dataclass
+
+from ..registry import register
+
+
+@dataclass
+class NoRenderParams:
+    name: str = "none"
+
+
+@register("render", "none", NoRenderParams)
+class NoRender:
+    """Renders nothing and costs nothing."""
+
+    enabled = False
+
+    def __init__(self, params, **context):
+        self.params = params
+
+    def render(self, *args, **kwargs):
+        return None

@@ -1,0 +1,208 @@
+"""The run loop: build everything from a config, step, write diagnostics and fields, guard.
+
+Order of work: validate the config and build every plugin (so bad input fails before
+any file is written), then open the writers, then step.  Every step appends one synced
+record to ``diagnostics.nc``; ``fields.nc`` gets a snapshot at step 0, every
+``output.fields_every`` steps and at the end; ``result.json`` is written at the end,
+also when the run fails.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from . import diagnostics as dg
+from .config import validate
+from .grid import MacGrid
+from .io.netcdf import DiagnosticsWriter, FieldsWriter
+from .io.provenance import provenance
+from .kernels.mac import divergence_max
+from .registry import build
+from .state import State
+from .stepper import Stepper
+
+
+class SimulationError(RuntimeError):
+    """The run went unstable; the message names the field, the step and the likely cause."""
+
+
+@dataclass
+class Run:
+    """A built run: config, grid, state, stepper, all validated, nothing written yet."""
+
+    cfg: DictConfig
+    grid: MacGrid
+    state: State
+    stepper: Stepper
+    render: object
+
+
+def build_run(cfg: DictConfig) -> Run:
+    """Validate ``cfg`` and build grid, state and plugins; raises on bad input, writes nothing."""
+    validate(cfg)
+    g = cfg.grid
+    grid = MacGrid.from_shape(g.shape, g.h, g.sides)
+    dt = float(cfg.run.dt)
+    sc = cfg.scene
+    capacity = int(sc.max_particles) if sc.terms.particles else 0
+    state = State(grid, capacity)
+    ctx = dict(grid=grid, dt=dt)
+    advection = build("advection", cfg.advection, **ctx)
+    diffusion = build("diffusion", cfg.diffusion, **ctx)
+    pressure = build("pressure", cfg.pressure, **ctx)
+    noise = build("noise", cfg.noise, seed=int(cfg.seed), **ctx)
+    drag = build("drag", cfg.drag, C_D=float(sc.C_D), beta=float(sc.beta), **ctx)
+    render = build("render", cfg.render, **ctx)
+    stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
+                      noise=noise, drag=drag, seed=int(cfg.seed))
+    return Run(cfg, grid, state, stepper, render)
+
+
+def _cause(name: str, values: dict, cfg) -> str:
+    hints = []
+    if values.get("cfl", 0.0) > 10:
+        hints.append(f"CFL {values['cfl']:.3g} is very large: lower run.dt")
+    if values.get("pressure_residual", 0.0) > 1e-2:
+        hints.append("the pressure solve did not converge (raise pressure.max_iter)")
+    if cfg.drag.name == "explicit" and cfg.scene.C_D * cfg.run.dt > 1:
+        hints.append("stiff drag with drag=explicit (use drag=exponential)")
+    if not hints:
+        hints.append("a force or source too strong for run.dt; try a smaller run.dt")
+    return "; ".join(hints)
+
+
+def _bad_field(state: State) -> str | None:
+    for name, arr in (("temperature", state.T), ("vapor", state.qv), ("u", state.u), ("v", state.v),
+                      ("w", state.w), ("pressure", state.p), ("steam", state.steam)):
+        if not np.isfinite(arr).all():
+            k, j, i = np.argwhere(~np.isfinite(arr))[0]
+            return f"{name} at cell (k={k}, j={j}, i={i})"
+    d = state.droplets
+    if not (np.isfinite(d.vx[: d.n]).all() and np.isfinite(d.x[: d.n]).all() and np.isfinite(d.m[: d.n]).all()):
+        return "droplet positions/velocities"
+    return None
+
+
+def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, overrides: list | None = None,
+                   run: Run | None = None) -> dict:
+    """Run ``cfg`` writing into ``out_dir``; returns the result dict (also written as result.json)."""
+    out_dir = Path(out_dir)
+    t_start = time.perf_counter()
+    run = run or build_run(cfg)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if not os.access(out_dir, os.W_OK):
+        raise PermissionError(f"output directory {out_dir} is not writable")
+    grid, state, stepper = run.grid, run.state, run.stepper
+    steps, dt = int(cfg.run.steps), float(cfg.run.dt)
+    attrs = provenance(OmegaConf.to_yaml(cfg, resolve=True), choices or {}, overrides or [], int(cfg.seed))
+    names = dict(dg.NAMES, **dg.TIMING_NAMES)
+    diag_w = DiagnosticsWriter(out_dir / "diagnostics.nc", names, attrs)
+    fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs)
+    result = {"status": "running", "steps_requested": steps, "steps_completed": 0, "out_dir": str(out_dir)}
+    W0 = stepper.initialise()
+    fields_w.write(state)
+    emitted = outflow = 0.0
+    values: dict = {}
+    timings = {k: [] for k in names if k.startswith("seconds_")}
+    inv_h = 1.0 / grid.h
+    every = int(cfg.output.fields_every)
+    check_every = int(cfg.run.check_every)
+    bar = None
+    if cfg.run.progress and steps > 0:
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, unit="step", desc=f"steamlab {cfg.scene.name}", dynamic_ncols=True)
+    t_loop = time.perf_counter()
+    try:
+        for n in range(1, steps + 1):
+            ts = time.perf_counter()
+            rep = stepper.step(dt)
+            t_step = time.perf_counter() - ts
+            emitted += rep.emitted
+            outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
+            vapor = dg.field_sum(state.qv) * grid.cell_volume
+            steam = state.droplets.total_mass()
+            W = vapor + steam
+            vmax_face = dg.max_face_speed(state.u, state.v, state.w)
+            values = {
+                "steam_mass": steam,
+                "vapor_mass": vapor,
+                "water_emitted": emitted,
+                "water_outflow": outflow,
+                "water_budget_error": (W - W0 - emitted + outflow) / max(W0 + emitted, 1e-300),
+                "particle_count": state.droplets.n,
+                "kinetic_energy": dg.kinetic_energy(state.u, state.v, state.w, grid.cell_volume),
+                "max_speed": dg.max_centre_speed(state.u, state.v, state.w),
+                "cfl": vmax_face * dt * inv_h,
+                "divergence_max": divergence_max(state.u, state.v, state.w, inv_h),
+                "pressure_iterations": rep.pressure.iterations,
+                "pressure_residual": rep.pressure.residual,
+                "plume_asymmetry": dg.plume_asymmetry(state.steam, grid.h),
+                "circulation_index": dg.circulation_index(state.u, state.v),
+                "nusselt": dg.nusselt(state.T, state.w, float(cfg.scene.D_t), float(cfg.scene.T_a), grid.h),
+                "temperature_mean": dg.field_sum(state.T) / grid.ncells,
+                "condensed_mass": rep.condensed,
+                "evaporated_mass": rep.evaporated,
+                "capped_mass": rep.capped,
+                "diffusion_substeps": rep.diffusion_substeps,
+                "time_model": state.time,
+                "seconds_step": t_step,
+            }
+            for s_name, sec in rep.seconds.items():
+                values[f"seconds_{s_name}"] = sec
+            for k in timings:
+                timings[k].append(values[k])
+            diag_w.write(state.step, state.time, values)
+            result["steps_completed"] = n
+            if n % check_every == 0 or n == steps:
+                bad = [k for k in ("vapor_mass", "steam_mass", "kinetic_energy", "temperature_mean") if not math.isfinite(values[k])]
+                if bad:
+                    where = _bad_field(state) or bad[0]
+                    raise SimulationError(
+                        f"run went unstable at step {n} (t={state.time:.4g}): non-finite {where}; "
+                        f"likely cause: {_cause(where, values, cfg)}. diagnostics.nc and fields.nc keep every step "
+                        f"written before it.")
+            if every and n % every == 0 and n != steps:
+                fields_w.write(state)
+            if bar is not None:
+                bar.update(1)
+                if n % 10 == 0 or n == steps:
+                    bar.set_postfix(particles=state.droplets.n, steam=f"{steam:.3g}", refresh=False)
+        if steps > 0:
+            fields_w.write(state)
+        result["status"] = "completed"
+    except Exception as exc:  # recorded, then re-raised for the caller to report
+        result["status"] = "failed"
+        result["error"] = f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        diag_w.close()
+        fields_w.close()
+        loop = time.perf_counter() - t_loop
+        result["final"] = {k: (float(v) if isinstance(v, (float, np.floating)) else int(v)) for k, v in values.items()
+                           if not k.startswith("seconds_")}
+        result["timings"] = {
+            "seconds_total": time.perf_counter() - t_start,
+            "seconds_loop": loop,
+            "steps_per_second": result["steps_completed"] / loop if loop > 0 else 0.0,
+            **{f"median_{k}": float(np.median(v[1:] if len(v) > 1 else v)) if v else 0.0 for k, v in timings.items()},
+        }
+        write_result(out_dir, result)
+    return result
+
+
+def write_result(out_dir: Path, result: dict) -> None:
+    """Write result.json atomically (a temporary file renamed), so it is never half-written."""
+    p = Path(out_dir) / "result.json"
+    tmp = p.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(result, indent=2, sort_keys=True, default=str))
+    os.replace(tmp, p)

@@ -1,0 +1,151 @@
+"""One time step: the six stages of MODEL.md section 3 (thesis Fig. A.2), in order, each timed.
+
+1. deposit       droplets to the grid: steam = sum of droplet masses / h^3 per cell
+2. phase_change  C_s of (2.8)-(2.9); droplets spawned or evaporated; T += Q C_s, qv -= C_s
+3. velocity      forces (buoyancy / rho, external force / rho, vorticity confinement),
+                 self-advection, pressure projection
+4. scalars       advection of T and qv, diffusion (D_t; D_v = D_0 T), surface reset
+5. drag          droplet velocity by drag toward the air and gravity (2.10)
+6. motion        droplet positions; leavers through the top or into the water removed
+
+A term switched off in the scene is not in the stage lists at all, so it costs nothing.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import diagnostics as dg
+from .kernels.jit import jit
+from .grid import MacGrid
+from .physics.emitter import Emitter
+from .physics.forces import Buoyancy, ExternalForce, VorticityConfinement
+from .state import State
+from .types import SolveStats
+
+
+@jit
+def _scaled(out, a, s):
+    fo = out.ravel()
+    fa = a.ravel()
+    for n in range(fo.size):
+        fo[n] = s * fa[n]
+
+
+@dataclass
+class StepReport:
+    """What one step measured (masses of this step, not cumulative)."""
+
+    seconds: dict = field(default_factory=lambda: {s: 0.0 for s in dg.STAGES})
+    pressure: SolveStats = field(default_factory=SolveStats)
+    diffusion_substeps: int = 0
+    condensed: float = 0.0
+    evaporated: float = 0.0
+    capped: float = 0.0
+    emitted: float = 0.0
+    vapor_out: float = 0.0
+    droplets_out: float = 0.0
+    droplets_to_water: float = 0.0
+
+
+class Stepper:
+    """Holds the plugins and the physics objects of a run and advances a State by dt."""
+
+    def __init__(self, grid: MacGrid, scene, state: State, *, advection, diffusion, pressure, noise, drag, seed: int):
+        self.grid = grid
+        self.scene = scene
+        self.state = state
+        self.advection = advection
+        self.diffusion = diffusion
+        self.pressure = pressure
+        self.drag = drag
+        terms = scene.terms
+        self.forces = []
+        if terms.buoyancy and scene.k_b != 0.0:
+            self.forces.append(Buoyancy(scene.k_b, scene.T_a, scene.rho))
+        if terms.external_force and any(c != 0.0 for c in scene.wind):
+            self.forces.append(ExternalForce(scene.wind, scene.rho))
+        if terms.confinement and scene.epsilon > 0.0:
+            self.forces.append(VorticityConfinement(grid, scene.epsilon, state.dtype))
+        self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
+        self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
+        self.D_coeff = grid.zeros("c", state.dtype) if self.diffuse_v else None
+        self.gravity = tuple(float(g) for g in scene.gravity)
+        self.particles = bool(terms.particles)
+        self.droplet_physics = None
+        if self.particles:
+            from .physics.droplets import DropletPhysics
+
+            self.droplet_physics = DropletPhysics(
+                grid, state.droplets, alpha=scene.alpha, S_a=scene.S_a, S_b=scene.S_b, S_s=scene.S_s,
+                Q=scene.Q if terms.latent_heat else 0.0, particle_mass=scene.particle_mass, seed=seed)
+        self.emitter = Emitter(grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise)
+
+    def initialise(self) -> float:
+        """Room air at T_a with qv_ambient, at rest, no droplets; the surface layer set. Returns W0."""
+        s = self.state
+        s.T.fill(self.scene.T_a)
+        s.qv.fill(self.scene.qv_ambient)
+        for a in (s.u, s.v, s.w, s.p, s.steam):
+            a.fill(0.0)
+        s.droplets.n = 0
+        self.emitter.apply(s, 0.0)
+        return dg.field_sum(s.qv) * self.grid.cell_volume
+
+    def step(self, dt: float) -> StepReport:
+        s, g, rep = self.state, self.grid, StepReport()
+        sec = rep.seconds
+        t0 = time.perf_counter()
+        if self.particles:
+            self.droplet_physics.deposit(s.steam)
+        t1 = time.perf_counter()
+        sec["deposit"] = t1 - t0
+
+        if self.particles:
+            ps = self.droplet_physics.phase_change(s.T, s.qv, s.steam, s.u, s.v, s.w, dt, s.step + 1)
+            rep.condensed, rep.evaporated, rep.capped = ps.condensed_mass, ps.evaporated_mass, ps.capped_mass
+        t2 = time.perf_counter()
+        sec["phase_change"] = t2 - t1
+
+        for f in self.forces:
+            f.apply(s, dt)
+        self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
+        s.swap_velocity()
+        rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p)
+        t3 = time.perf_counter()
+        sec["velocity"] = t3 - t2
+
+        rep.vapor_out = dg.top_vapor_outflow(s.w, s.qv, g.h, dt)
+        self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b)
+        s.swap_scalar("T")
+        self.advection.advect_scalar(g, s.qv, s.u, s.v, s.w, dt, s.qv_b)
+        s.swap_scalar("qv")
+        if self.diffuse_v:  # D_v = D_0 T from the advected temperature, before T diffuses
+            _scaled(self.D_coeff, s.T, self.scene.D_0)
+            st = self.diffusion.diffuse(g, s.qv, self.D_coeff, dt, s.qv_b)
+            s.swap_scalar("qv")
+            rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
+        if self.diffuse_T:
+            st = self.diffusion.diffuse(g, s.T, self.scene.D_t, dt, s.T_b)
+            s.swap_scalar("T")
+            rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
+        rep.emitted = self.emitter.apply(s, s.time + dt)
+        t4 = time.perf_counter()
+        sec["scalars"] = t4 - t3
+
+        if self.particles:
+            self.drag.update(s.droplets, g, s.u, s.v, s.w, dt, self.scene.C_D, self.scene.beta, self.gravity)
+        t5 = time.perf_counter()
+        sec["drag"] = t5 - t4
+
+        if self.particles:
+            ms = self.droplet_physics.move(dt)
+            rep.droplets_out, rep.droplets_to_water = ms.top_mass, ms.water_mass
+        t6 = time.perf_counter()
+        sec["motion"] = t6 - t5
+
+        s.step += 1
+        s.time += dt
+        return rep

@@ -1,0 +1,101 @@
+"""The command line as a user meets it: a run writes its files; bad input fails at once, clearly."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import netCDF4
+import numpy as np
+import pytest
+import xarray as xr
+
+ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
+
+
+def steamlab(*args, cwd):
+    exe = [sys.executable, "-c", "from steamlab.cli import main; main()"]
+    return subprocess.run(exe + list(args), cwd=cwd, capture_output=True, text=True, env=ENV, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("run")
+    out = d / "out"
+    r = steamlab("grid.shape=[20,16,24]", "run.steps=60", "output.fields_every=20", f"output.dir={out}",
+                 "run.progress=false", cwd=d)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return out
+
+
+def test_run_writes_contract_files(small_run):
+    for f in ("diagnostics.nc", "fields.nc", "result.json"):
+        assert (small_run / f).exists(), f
+    res = json.loads((small_run / "result.json").read_text())
+    assert res["status"] == "completed" and res["steps_completed"] == 60
+    diag = xr.open_dataset(small_run / "diagnostics.nc")
+    assert diag.sizes["time"] == 60
+    for name in ("steam_mass", "vapor_mass", "water_emitted", "water_outflow", "water_budget_error",
+                 "particle_count", "kinetic_energy", "max_speed", "cfl", "divergence_max", "pressure_iterations",
+                 "pressure_residual", "plume_asymmetry", "circulation_index", "nusselt", "seconds_step",
+                 "seconds_deposit", "seconds_phase_change", "seconds_velocity", "seconds_scalars",
+                 "seconds_drag", "seconds_motion"):
+        assert name in diag, name
+        assert diag[name].attrs.get("units") is not None and diag[name].attrs.get("long_name"), name
+    fields = xr.open_dataset(small_run / "fields.nc")
+    assert fields.sizes["time"] == 4  # step 0, 20, 40, 60
+    assert fields["u"].dims == ("time", "z_c", "y_c", "x_f")
+    assert fields["w"].dims == ("time", "z_f", "y_c", "x_c")
+    assert fields.sizes["x_f"] == fields.sizes["x_c"] + 1 == 21
+    assert fields["x_f"].attrs["c_grid_axis_shift"] == -0.5
+    for ds in (diag, fields):
+        for key in ("config_yaml", "choices_json", "overrides_json", "git_commit", "git_dirty",
+                    "steamlab_version", "versions_json", "seed"):
+            assert key in ds.attrs, key
+        assert json.loads(ds.attrs["choices_json"])["scene"] == "fig3_1"
+
+
+def test_run_makes_steam_and_stays_divergence_free(small_run):
+    diag = xr.open_dataset(small_run / "diagnostics.nc")
+    steam = diag["steam_mass"].values
+    count = diag["particle_count"].values
+    assert steam[0] >= 0 and steam[-1] > 0 and count[-1] > 0
+    assert steam[-1] > steam[0]
+    # projection tolerance 1e-6 relative: the divergence left is far below the velocity scale / h
+    assert np.all(diag["divergence_max"].values < 1e-4 * np.maximum(diag["max_speed"].values, 1e-12) + 1e-10)
+
+
+def test_steps_and_overrides_from_the_issue(tmp_path):
+    out = tmp_path / "o"
+    r = steamlab("grid.shape=[48,32,40]", "run.steps=20", "scene=fig3_3", "noise=none", f"output.dir={out}",
+                 "run.progress=false", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ds = netCDF4.Dataset(out / "fields.nc")
+    assert ds["temperature"].shape[1:] == (40, 32, 48)  # (z, y, x)
+    ds.close()
+
+
+@pytest.mark.parametrize(
+    "override, needles",
+    [
+        ("grid.shap=[8,8,8]", ["grid.shap"]),
+        ("run.steps=abc", ["run.steps", "abc"]),
+        ("pressure=nope", ["pressure", "nope", "iccg"]),
+        ("scene=nope", ["scene", "fig3_1"]),
+        ("run.dt=-0.1", ["run.dt", "-0.1"]),
+        ("scene.rho=0", ["scene.rho"]),
+        ("advection.interpolation=quadratic", ["advection.interpolation", "monotone_cubic"]),
+    ],
+)
+def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
+    t0 = time.perf_counter()
+    r = steamlab(override, f"output.dir={tmp_path / 'x'}", cwd=tmp_path)
+    assert r.returncode != 0
+    text = r.stderr + r.stdout
+    for n in needles:
+        assert n in text, (n, text[-2000:])
+    assert "Traceback" not in text
+    assert not (tmp_path / "x" / "diagnostics.nc").exists()
+    assert time.perf_counter() - t0 < 120
