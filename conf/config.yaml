@@ -4,13 +4,13 @@
 # steamlab.config.Config, so a misspelt key or a wrong type fails before the run.
 defaults:
   - config_schema
-  - scene: fig3_1
   - advection: semi_lagrangian
   - diffusion: explicit
   - pressure: iccg
   - noise: perlin
   - drag: exponential
   - render: none
+  - scene: fig3_1          # after the plugin groups, so a scene may override them (fig3_4: noise=none)
   - _self_
 
 grid:

@@ -4,7 +4,7 @@
 # the thesis is dimensionless, MODEL.md decision 9).
 defaults:
   - scene_schema
-  - override /noise: none   # Table 3.1: no noise
+  - override /noise@_global_.noise: none   # Table 3.1: no noise (the noise group, not scene.noise)
   - _self_
 name: fig3_4_corrected
 description: "Table 3.1 / Fig 3.4: rho=1, T_a=0.1, beta=1.3 (corrected, decision 4), no noise"
@@ -19,12 +19,12 @@ qv_bottom: 0.5      # bottom vapour base
 qv_bottom_noise: 1.0  # bottom vapour noise amplitude: qv = 0.5 + 1.0 n, n in [0, 1] (decision 12)
 # --- open values -----------------------------------------------------------
 T_bottom_noise: 0.2 # the thesis says "2.0, noise" with no amplitude; 0.2 (10%) keeps the
-                    # surface under-saturated everywhere (q_s(2.0) = 1.11 > 0.5, q_s(2.2) = 1.67 > 1.5)
+                    # surface under-saturated everywhere (q_s(2.0) = 1.16 > 0.5, q_s(2.2) = 1.67 > 1.5)
 qv_ambient: 0.0     # dry room air, so steam evaporates once mixed far enough
 alpha: 1.0          # phase-change rate per unit time (decision 5): alpha dt = 0.1 per step
-S_a: 100.0          # saturation q_s = S_a exp(-S_b / (T + S_s)) (2.9): the constants of fig3_1
-S_b: 9.0            #   (chosen there by the mixing-line check of MODEL.md section 6); with
-S_s: 0.0            #   T_a = 0.1 the room air holds almost no vapour (q_s(0.1) ~ 0), so the
+S_a: 600.0          # saturation q_s = S_a exp(-S_b / (T + S_s)) (2.9): the constants of fig3_1
+S_b: 20.0           #   (chosen there by the mixing-line check of MODEL.md section 6); with
+S_s: 1.2            #   T_a = 0.1 the room air holds almost no vapour (q_s(0.1) ~ 0), so the
                     #   whole mixing line is supersaturated and the steam persists
 Q: 0.1              # latent heat per unit condensed density: 0.2 condensed warms by 0.02
 D_t: 0.02           # thermal diffusivity (h^2 / time); explicit limit h^2/(6 D) = 8.3 >> dt

@@ -50,7 +50,7 @@ def _clip(x, hi):
 def _advect_kernel(q, ox, oy, oz, u, v, w, s, lx, ly, lz, cubic, rk2, out):
     """out[k, j, i] = q at the departure point of sample (i + ox, j + oy, k + oz) (grid units).
 
-    ``s`` = dt / h converts a velocity (m/s) into a displacement in cells; (lx, ly, lz)
+    ``s`` = dt / h converts a velocity into a displacement in cells; (lx, ly, lz)
     = (nx, ny, nz) is the domain box in cells; ``cubic`` and ``rk2`` are 0/1 flags.
     """
     nk, nj, ni = out.shape
@@ -74,9 +74,11 @@ def _advect_kernel(q, ox, oy, oz, u, v, w, s, lx, ly, lz, cubic, rk2, out):
                     out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
 
 
-def _check(name: str, a: np.ndarray, shape: tuple[int, int, int]) -> None:
+def _check(name: str, a: np.ndarray, shape: tuple[int, int, int], *inputs: np.ndarray) -> None:
     if a.shape != shape:
         raise ValueError(f"advection: {name} has shape {a.shape}, expected {shape}")
+    if any(np.may_share_memory(a, b) for b in inputs):
+        raise ValueError(f"advection: {name} must not alias an input")
 
 
 @register("advection", "semi_lagrangian", SemiLagrangianParams)
@@ -84,7 +86,7 @@ class SemiLagrangian:
     """Semi-Lagrangian back-tracing; interpolation linear | monotone_cubic, backtrace euler | rk2.
 
     The departure point of a sample at x is x - dt U(x) (euler) or x - dt U(x - dt U(x) / 2)
-    (rk2, midpoint), U the trilinear air velocity (m/s); it is clipped to the domain box.
+    (rk2, midpoint), U the trilinear air velocity; it is clipped to the domain box.
     Both interpolations are bounded by the input's extrema (no new extrema).
     """
 
@@ -114,18 +116,18 @@ class SemiLagrangian:
         _check("w", w, grid.shape_w)
 
     def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
-        """out = cell-centred q carried by the face velocity (u, v, w) (m/s) over dt (s)."""
+        """out = cell-centred q carried by the face velocity (u, v, w) over the time step dt."""
         self._check_velocity(grid, u, v, w)
         _check("q", q, grid.shape)
-        _check("out", out, grid.shape)
+        _check("out", out, grid.shape, q, u, v, w)
         self._run(grid, q, _OFF_C, u, v, w, dt, out)
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Self-advection of the MAC velocity over dt: each component back-traced from its own faces."""
         self._check_velocity(grid, u, v, w)
-        _check("out_u", out_u, grid.shape_u)
-        _check("out_v", out_v, grid.shape_v)
-        _check("out_w", out_w, grid.shape_w)
+        _check("out_u", out_u, grid.shape_u, u, v, w)
+        _check("out_v", out_v, grid.shape_v, u, v, w)
+        _check("out_w", out_w, grid.shape_w, u, v, w)
         self._run(grid, u, _OFF_U, u, v, w, dt, out_u)
         self._run(grid, v, _OFF_V, u, v, w, dt, out_v)
         self._run(grid, w, _OFF_W, u, v, w, dt, out_w)

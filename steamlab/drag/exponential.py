@@ -6,7 +6,9 @@ at its start-of-step value the equation is linear and solved exactly:
 v(dt) = v_air + (v_s - v_air) e^(-k dt) + g (1 - e^(-k dt)) / k  (v_s + g dt for k = 0).
 For beta = 1 (k = C_D) this is the exact solution; for beta != 1 it is semi-implicit
 (first order) and |v - v_air| never grows without gravity.  For beta < 1 and
-v_s = v_air the rate is infinite and the droplet locks to the air.
+v_s = v_air exactly the rate is infinite and the step ends at v_air (the limit of the
+frozen-rate map), also under gravity; once the air at the droplet differs, the rate is
+finite again.
 """
 from __future__ import annotations
 

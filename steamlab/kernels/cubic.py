@@ -79,7 +79,7 @@ def _layer(q, k, ja, jb, jc, jd, ia, ib, ic, id_, tx, ty):
     return monotone_cubic(r0, r1, r2, r3, ty)
 
 
-@jit(inline="always")
+@jit
 def sample_monotone_cubic(q, ox, oy, oz, x, y, z, inv_h):
     """Tricubic monotone value of ``q`` (samples at offsets ox, oy, oz) at the physical point (x, y, z).
 

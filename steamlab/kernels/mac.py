@@ -6,8 +6,8 @@ Layout as in :mod:`steamlab.grid`: cell arrays (nz, ny, nx), ``u`` (nz, ny, nx +
 
 Reductions (sums, maxima) are deterministic for any numba thread count: every
 k-slab is reduced serially into ``partial[k]`` inside a ``prange`` over k, then the
-partials are added serially in k order.  ``partial`` is a preallocated float64 array
-of length >= nz.
+partials are added serially in k order (each row in a fixed order, see
+:func:`row_dot`).  ``partial`` is a preallocated float64 array of length >= nz.
 """
 from __future__ import annotations
 
@@ -50,33 +50,33 @@ def scaled_divergence(u, v, w, scale, out, partial):
         acc = 0.0
         for j in range(ny):
             for i in range(nx):
-                d = (u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i]) * scale
+                d = u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i]
+                d *= scale
                 out[k, j, i] = d
                 acc += d * d
         partial[k] = acc
     return sum_partials(partial, nz)
 
 
-@jit(parallel=True)
+@jit
 def divergence_max(u, v, w, inv_h):
-    """max over cells of |div u| (1/time); NaN if any cell's divergence is NaN.  No allocation."""
+    """max over cells of |div u| (1/time); NaN if any cell's divergence is NaN.
+
+    Serial: a parallel max reduction would allocate per-thread buffers on every call.
+    """
     nz = w.shape[0] - 1
     ny = v.shape[1] - 1
     nx = u.shape[2] - 1
     m = 0.0
-    nans = 0
-    for k in prange(nz):
-        mk = 0.0
-        nk = 0
+    for k in range(nz):
         for j in range(ny):
             for i in range(nx):
-                d = abs(u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i])
-                mk = max(mk, d)
-                nk += d != d
-        m = max(m, mk)
-        nans += nk
-    if nans > 0:
-        return np.nan
+                d = u[k, j, i + 1] - u[k, j, i] + v[k, j + 1, i] - v[k, j, i] + w[k + 1, j, i] - w[k, j, i]
+                d = abs(d)
+                if d > m:
+                    m = d
+                elif d != d:
+                    return np.nan
     return m * inv_h
 
 
@@ -127,6 +127,27 @@ def subtract_gradient(u, v, w, p, scale):
                     w[nz, j, i] -= scale * (0.0 - p[nz - 1, j, i])
 
 
+@jit
+def row_dot(a, b, k, j):
+    """sum over i of a[k, j, i] * b[k, j, i] in a fixed order (four interleaved partial sums)."""
+    nx = a.shape[2]
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    i = 0
+    while i + 4 <= nx:
+        s0 += a[k, j, i] * b[k, j, i]
+        s1 += a[k, j, i + 1] * b[k, j, i + 1]
+        s2 += a[k, j, i + 2] * b[k, j, i + 2]
+        s3 += a[k, j, i + 3] * b[k, j, i + 3]
+        i += 4
+    while i < nx:
+        s0 += a[k, j, i] * b[k, j, i]
+        i += 1
+    return (s0 + s1) + (s2 + s3)
+
+
 @jit(parallel=True)
 def dot(a, b, partial):
     """sum(a * b) over two (nz, ny, nx) arrays, bit-identical for any thread count."""
@@ -134,8 +155,7 @@ def dot(a, b, partial):
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
-            for i in range(nx):
-                acc += a[k, j, i] * b[k, j, i]
+            acc += row_dot(a, b, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
 

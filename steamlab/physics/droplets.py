@@ -115,14 +115,22 @@ def _deposit_steam(m, order, cell_start, vol, steam):
 
 @jit(parallel=True)
 def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q,
-                               pm, vol, seed, step, spawn_count, evap_mass, died):
-    """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6)."""
+                               pm, vol, seed, step, spawn_count, evap_mass, died, k0):
+    """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6).
+
+    Layers k < k0 (the water surface's held values) take no part.
+    """
     nz, ny, nx = T.shape
     ghost = _GHOST_FRACTION * pm
     for c in prange(nx * ny * nz):
         i = c % nx
         j = (c // nx) % ny
         k = c // (nx * ny)
+        spawn_count[c] = 0
+        evap_mass[c] = 0.0
+        died[c] = 0
+        if k < k0:
+            continue
         qvc = qv[k, j, i]
         qcc = steam[k, j, i]
         qs = min(saturation_density(T[k, j, i], S_a, S_b, S_s), qvc + qcc)
@@ -130,9 +138,6 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
         amount = rate * excess
         if excess < 0.0:
             amount = max(amount, -qcc)
-        spawn_count[c] = 0
-        evap_mass[c] = 0.0
-        died[c] = 0
         if amount > 0.0:
             nf = amount * vol / pm
             cnt = int(math.floor(nf))
@@ -327,11 +332,13 @@ class DropletPhysics:
     ``alpha`` is the condensation rate (1/time, decision 5), ``S_a, S_b, S_s`` the
     saturation constants of (2.9), ``Q`` the latent heat (temperature rise per unit
     condensed density), ``particle_mass`` the mass of a new droplet, ``seed`` the
-    random seed of the spawn positions.  All work arrays are allocated here.
+    random seed of the spawn positions, ``surface_layers`` the number of bottom cell layers
+    that hold the water surface's fixed values and so take no part in the phase change
+    (the stepper passes 1).  All work arrays are allocated here.
     """
 
     def __init__(self, grid: MacGrid, droplets: Droplets, alpha: float, S_a: float, S_b: float,
-                 S_s: float, Q: float, particle_mass: float, seed: int):
+                 S_s: float, Q: float, particle_mass: float, seed: int, surface_layers: int = 0):
         fin = math.isfinite
         _check(fin(alpha) and alpha >= 0, "scene.alpha", f"condensation rate must be finite and >= 0, got {alpha!r}")
         _check(fin(S_a) and S_a >= 0, "scene.S_a", f"saturation scale must be finite and >= 0, got {S_a!r}")
@@ -351,6 +358,7 @@ class DropletPhysics:
         self.Q = float(Q)
         self.particle_mass = float(particle_mass)
         self.seed = int(seed)
+        self.surface_layers = int(surface_layers)
         ncells = grid.ncells
         cap = droplets.capacity
         # counting sort of the droplets by cell (valid from deposit() to the next phase_change()/move())
@@ -371,6 +379,8 @@ class DropletPhysics:
     def deposit(self, steam: np.ndarray) -> None:
         """Stage 1: steam[cell] = (sum of its droplets' masses) / h^3; rebuild the stable cell sort."""
         g, d = self.grid, self.droplets
+        if steam.shape != g.shape:
+            raise ValueError(f"deposit: steam has shape {steam.shape}, the grid needs {g.shape}")
         _sort_by_cell(d.x, d.y, d.z, d.n, 1.0 / g.h, g.nx, g.ny, g.nz,
                       self.cell_of, self.cell_count, self.cell_start, self.order)
         _deposit_steam(d.m, self.order, self.cell_start, g.cell_volume, steam)
@@ -386,15 +396,19 @@ class DropletPhysics:
         d, g = self.droplets, self.grid
         if self._sorted_n != d.n:
             raise RuntimeError("DropletPhysics.phase_change needs deposit(steam) first, on the current droplets")
-        if not dt >= 0:
-            raise ValueError(f"run.dt must be >= 0, got {dt!r}")
+        if not (math.isfinite(dt) and dt >= 0):
+            raise ValueError(f"run.dt must be finite and >= 0, got {dt!r}")
+        for name, arr, shp in (("T", T, g.shape), ("qv", qv, g.shape), ("steam", steam, g.shape),
+                               ("u", u, g.shape_u), ("v", v, g.shape_v), ("w", w, g.shape_w)):
+            if arr.shape != shp:
+                raise ValueError(f"phase_change: {name} has shape {arr.shape}, the grid needs {shp}")
         self._sorted_n = -1
         rate = min(1.0, self.alpha * dt)
         vol = g.cell_volume
         pm = self.particle_mass
         _phase_evaporate_and_count(T, qv, steam, d.m, self.order, self.cell_start, rate,
                                    self.S_a, self.S_b, self.S_s, self.Q, pm, vol, self.seed, int(step),
-                                   self.spawn_count, self.evap_mass, self.died)
+                                   self.spawn_count, self.evap_mass, self.died, self.surface_layers)
         n0, n_spawn, n_capped, evaporated, n_died = _phase_compact_and_allocate(
             d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, d.capacity, self.spawn_count,
             self.evap_mass, self.died, self.spawn_start, self.granted)

@@ -90,6 +90,9 @@ def _centre_velocity(u, v, w, cx, cy, cz):
 def _d(a, k, j, i, axis, inv_h):
     """Central difference of a along axis at cell (k,j,i), one-sided at the array ends."""
     nz, ny, nx = a.shape
+    k = np.int64(k)  # a prange index may be unsigned; keep index arithmetic integral
+    j = np.int64(j)
+    i = np.int64(i)
     if axis == 0:
         lo = i - 1 if i > 0 else i
         hi = i + 1 if i < nx - 1 else i

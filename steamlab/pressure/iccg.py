@@ -29,7 +29,7 @@ from numba import prange
 
 from steamlab.grid import MacGrid
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import enforce_walls, scaled_divergence, subtract_gradient, sum_partials
+from steamlab.kernels.mac import enforce_walls, row_dot, scaled_divergence, subtract_gradient, sum_partials
 from steamlab.registry import register
 from steamlab.types import SolveStats
 
@@ -63,6 +63,34 @@ def ic0_factor(inv_e):
                 inv_e[k, j, i] = 1.0 / (d - lower)
 
 
+@jit(inline="always")
+def _a_row(x, out, k, j):
+    """``out[k, j, :] = (A x)[k, j, :]``."""
+    nz, ny, nx = x.shape
+    # neighbours in y and z; the +1 is the cell above, or the p = 0 ghost above the top layer
+    dyz = 1.0 + (j > 0) + (j < ny - 1) + (k > 0)
+    if nx == 1:
+        out[k, j, 0] = dyz * x[k, j, 0]
+    else:
+        out[k, j, 0] = (dyz + 1.0) * x[k, j, 0] - x[k, j, 1]
+        d = dyz + 2.0
+        for i in range(1, nx - 1):
+            out[k, j, i] = d * x[k, j, i] - x[k, j, i - 1] - x[k, j, i + 1]
+        out[k, j, nx - 1] = (dyz + 1.0) * x[k, j, nx - 1] - x[k, j, nx - 2]
+    if j > 0:
+        for i in range(nx):
+            out[k, j, i] -= x[k, j - 1, i]
+    if j < ny - 1:
+        for i in range(nx):
+            out[k, j, i] -= x[k, j + 1, i]
+    if k > 0:
+        for i in range(nx):
+            out[k, j, i] -= x[k - 1, j, i]
+    if k < nz - 1:
+        for i in range(nx):
+            out[k, j, i] -= x[k + 1, j, i]
+
+
 @jit(parallel=True)
 def matvec_dot(x, out, partial):
     """``out = A x``; returns x . (A x), deterministic."""
@@ -70,25 +98,8 @@ def matvec_dot(x, out, partial):
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
-            for i in range(nx):
-                c = x[k, j, i]
-                s = 0.0
-                if i > 0:
-                    s += c - x[k, j, i - 1]
-                if i < nx - 1:
-                    s += c - x[k, j, i + 1]
-                if j > 0:
-                    s += c - x[k, j - 1, i]
-                if j < ny - 1:
-                    s += c - x[k, j + 1, i]
-                if k > 0:
-                    s += c - x[k - 1, j, i]
-                if k < nz - 1:
-                    s += c - x[k + 1, j, i]
-                else:
-                    s += c
-                out[k, j, i] = s
-                acc += c * s
+            _a_row(x, out, k, j)
+            acc += row_dot(x, out, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
 
@@ -100,26 +111,10 @@ def residual(b, x, r, partial):
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
+            _a_row(x, r, k, j)
             for i in range(nx):
-                c = x[k, j, i]
-                s = 0.0
-                if i > 0:
-                    s += c - x[k, j, i - 1]
-                if i < nx - 1:
-                    s += c - x[k, j, i + 1]
-                if j > 0:
-                    s += c - x[k, j - 1, i]
-                if j < ny - 1:
-                    s += c - x[k, j + 1, i]
-                if k > 0:
-                    s += c - x[k - 1, j, i]
-                if k < nz - 1:
-                    s += c - x[k + 1, j, i]
-                else:
-                    s += c
-                rc = b[k, j, i] - s
-                r[k, j, i] = rc
-                acc += rc * rc
+                r[k, j, i] = b[k, j, i] - r[k, j, i]
+            acc += row_dot(r, r, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
 
@@ -133,9 +128,8 @@ def _step_x_r(x, r, s, q, alpha, partial):
         for j in range(ny):
             for i in range(nx):
                 x[k, j, i] += alpha * s[k, j, i]
-                rc = r[k, j, i] - alpha * q[k, j, i]
-                r[k, j, i] = rc
-                acc += rc * rc
+                r[k, j, i] -= alpha * q[k, j, i]
+            acc += row_dot(r, r, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
 
@@ -159,40 +153,185 @@ def _copy(src, dst):
                 dst[k, j, i] = src[k, j, i]
 
 
+@jit(inline="always")
+def _fwd_pre(r, z, k, j, first):
+    """z[k, j, :] = r + q of the cell below (+ q of the row before, for a block's first row)."""
+    nx = r.shape[2]
+    for i in range(nx):
+        z[k, j, i] = r[k, j, i]
+    if k > 0:
+        for i in range(nx):
+            z[k, j, i] += z[k - 1, j, i]
+    if first and j > 0:
+        for i in range(nx):
+            z[k, j, i] += z[k, j - 1, i]
+
+
+@jit(inline="always")
+def _fwd1(e, r, z, k, j):
+    _fwd_pre(r, z, k, j, True)
+    a = z[k, j, 0] * e[k, j, 0]
+    z[k, j, 0] = a
+    for i in range(1, r.shape[2]):
+        a = (z[k, j, i] + a) * e[k, j, i]
+        z[k, j, i] = a
+
+
+@jit(inline="always")
+def _fwd2(e, r, z, k, j):
+    _fwd_pre(r, z, k, j, True)
+    _fwd_pre(r, z, k, j + 1, False)
+    a = z[k, j, 0] * e[k, j, 0]
+    z[k, j, 0] = a
+    b = (z[k, j + 1, 0] + a) * e[k, j + 1, 0]
+    z[k, j + 1, 0] = b
+    for i in range(1, r.shape[2]):
+        a = (z[k, j, i] + a) * e[k, j, i]
+        z[k, j, i] = a
+        b = ((z[k, j + 1, i] + a) + b) * e[k, j + 1, i]
+        z[k, j + 1, i] = b
+
+
+@jit(inline="always")
+def _fwd4(e, r, z, k, j):
+    _fwd_pre(r, z, k, j, True)
+    for jj in range(j + 1, j + 4):
+        _fwd_pre(r, z, k, jj, False)
+    a = z[k, j, 0] * e[k, j, 0]
+    z[k, j, 0] = a
+    b = (z[k, j + 1, 0] + a) * e[k, j + 1, 0]
+    z[k, j + 1, 0] = b
+    c = (z[k, j + 2, 0] + b) * e[k, j + 2, 0]
+    z[k, j + 2, 0] = c
+    d = (z[k, j + 3, 0] + c) * e[k, j + 3, 0]
+    z[k, j + 3, 0] = d
+    for i in range(1, r.shape[2]):
+        a = (z[k, j, i] + a) * e[k, j, i]
+        z[k, j, i] = a
+        b = ((z[k, j + 1, i] + a) + b) * e[k, j + 1, i]
+        z[k, j + 1, i] = b
+        c = ((z[k, j + 2, i] + b) + c) * e[k, j + 2, i]
+        z[k, j + 2, i] = c
+        d = ((z[k, j + 3, i] + c) + d) * e[k, j + 3, i]
+        z[k, j + 3, i] = d
+
+
+@jit(inline="always")
+def _bwd_pre(e, z, k, j, first):
+    """z[k, j, :] = q + (z of the cell above (+ z of the row after, for a block's first row)) / E."""
+    nz, ny, nx = z.shape
+    up_k = k < nz - 1
+    up_j = first and j < ny - 1
+    if up_k and up_j:
+        for i in range(nx):
+            z[k, j, i] += e[k, j, i] * (z[k + 1, j, i] + z[k, j + 1, i])
+    elif up_k:
+        for i in range(nx):
+            z[k, j, i] += e[k, j, i] * z[k + 1, j, i]
+    elif up_j:
+        for i in range(nx):
+            z[k, j, i] += e[k, j, i] * z[k, j + 1, i]
+
+
+@jit(inline="always")
+def _bwd1(e, r, z, k, j):
+    _bwd_pre(e, z, k, j, True)
+    last = r.shape[2] - 1
+    a = z[k, j, last]
+    ra = r[k, j, last] * a
+    for i in range(last - 1, -1, -1):
+        a = z[k, j, i] + e[k, j, i] * a
+        z[k, j, i] = a
+        ra += r[k, j, i] * a
+    return ra
+
+
+@jit(inline="always")
+def _bwd2(e, r, z, k, j):
+    _bwd_pre(e, z, k, j, True)
+    _bwd_pre(e, z, k, j - 1, False)
+    last = r.shape[2] - 1
+    a = z[k, j, last]
+    ra = r[k, j, last] * a
+    b = z[k, j - 1, last] + e[k, j - 1, last] * a
+    z[k, j - 1, last] = b
+    rb = r[k, j - 1, last] * b
+    for i in range(last - 1, -1, -1):
+        a = z[k, j, i] + e[k, j, i] * a
+        z[k, j, i] = a
+        ra += r[k, j, i] * a
+        b = (z[k, j - 1, i] + e[k, j - 1, i] * a) + e[k, j - 1, i] * b
+        z[k, j - 1, i] = b
+        rb += r[k, j - 1, i] * b
+    return ra + rb
+
+
+@jit(inline="always")
+def _bwd4(e, r, z, k, j):
+    _bwd_pre(e, z, k, j, True)
+    for jj in range(j - 3, j):
+        _bwd_pre(e, z, k, jj, False)
+    last = r.shape[2] - 1
+    a = z[k, j, last]
+    ra = r[k, j, last] * a
+    b = z[k, j - 1, last] + e[k, j - 1, last] * a
+    z[k, j - 1, last] = b
+    rb = r[k, j - 1, last] * b
+    c = z[k, j - 2, last] + e[k, j - 2, last] * b
+    z[k, j - 2, last] = c
+    rc = r[k, j - 2, last] * c
+    d = z[k, j - 3, last] + e[k, j - 3, last] * c
+    z[k, j - 3, last] = d
+    rd = r[k, j - 3, last] * d
+    for i in range(last - 1, -1, -1):
+        a = z[k, j, i] + e[k, j, i] * a
+        z[k, j, i] = a
+        ra += r[k, j, i] * a
+        b = (z[k, j - 1, i] + e[k, j - 1, i] * a) + e[k, j - 1, i] * b
+        z[k, j - 1, i] = b
+        rb += r[k, j - 1, i] * b
+        c = (z[k, j - 2, i] + e[k, j - 2, i] * b) + e[k, j - 2, i] * c
+        z[k, j - 2, i] = c
+        rc += r[k, j - 2, i] * c
+        d = (z[k, j - 3, i] + e[k, j - 3, i] * c) + e[k, j - 3, i] * d
+        z[k, j - 3, i] = d
+        rd += r[k, j - 3, i] * d
+    return (ra + rb) + (rc + rd)
+
+
 @jit
 def ic0_apply(inv_e, r, z):
     """``z = M^-1 r`` by the IC(0) forward and backward substitutions; returns r . z.
 
-    Sequential (the substitutions are recursive), so the sum is deterministic.
+    ``inv_e`` = 1 / E from :func:`ic0_factor`.  Forward: (E + L) q = r, i.e.
+    q_c = (r_c + sum of q over the lower neighbours) / E_c, q stored in z.  Backward:
+    (E + L^T) z = E q, i.e. z_c = q_c + (sum of z over the upper neighbours) / E_c.
+    The recursion along i is a serial dependency chain; blocks of up to four rows
+    advance side by side (row j + 1 at i right after row j at i) so that their chains
+    overlap.  Sequential, hence deterministic.
     """
     nz, ny, nx = r.shape
-    # forward: (E + L) q = r, q stored in z
     for k in range(nz):
-        for j in range(ny):
-            for i in range(nx):
-                t = r[k, j, i]
-                if i > 0:
-                    t += z[k, j, i - 1]
-                if j > 0:
-                    t += z[k, j - 1, i]
-                if k > 0:
-                    t += z[k - 1, j, i]
-                z[k, j, i] = t * inv_e[k, j, i]
-    # backward: (E + L^T) z = E q
+        j = 0
+        while j + 4 <= ny:
+            _fwd4(inv_e, r, z, k, j)
+            j += 4
+        if j + 2 <= ny:
+            _fwd2(inv_e, r, z, k, j)
+            j += 2
+        if j < ny:
+            _fwd1(inv_e, r, z, k, j)
     rz = 0.0
     for k in range(nz - 1, -1, -1):
-        for j in range(ny - 1, -1, -1):
-            for i in range(nx - 1, -1, -1):
-                t = 0.0
-                if i < nx - 1:
-                    t += z[k, j, i + 1]
-                if j < ny - 1:
-                    t += z[k, j + 1, i]
-                if k < nz - 1:
-                    t += z[k + 1, j, i]
-                zc = z[k, j, i] + t * inv_e[k, j, i]
-                z[k, j, i] = zc
-                rz += r[k, j, i] * zc
+        j = ny - 1
+        while j >= 3:
+            rz += _bwd4(inv_e, r, z, k, j)
+            j -= 4
+        if j >= 1:
+            rz += _bwd2(inv_e, r, z, k, j)
+            j -= 2
+        if j >= 0:
+            rz += _bwd1(inv_e, r, z, k, j)
     return rz
 
 
@@ -304,6 +443,9 @@ def solve_poisson(grid: MacGrid, b: np.ndarray, p: np.ndarray, tol: float = 1e-1
 
 @dataclass
 class IccgParams:
+    """``tol``: relative residual ||b - A p|| / ||b|| to reach; ``max_iter``: CG iteration cap;
+    ``warm_start``: start from the previous pressure instead of 0."""
+
     name: str = "iccg"
     tol: float = 1e-6
     max_iter: int = 1000
@@ -336,6 +478,10 @@ class IccgSolver:
             raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
         if not (rho > 0.0 and math.isfinite(rho)):
             raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
+        shapes = ((u, grid.shape_u, "u"), (v, grid.shape_v, "v"), (w, grid.shape_w, "w"), (p, grid.shape, "p"))
+        for a, want, what in shapes:
+            if a.shape != want:
+                raise ValueError(f"pressure projection: {what} has shape {a.shape}, the grid needs {want}")
         if dt == 0.0:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         ws = self._workspace(grid)

@@ -1,0 +1,7 @@
+# Perlin improved noise (2002) on the emitter; scale: feature size (grid length units), speed: lattice units per unit time
+defaults:
+  - perlin_schema
+  - _self_
+name: perlin
+scale: 8.0
+speed: 0.0

@@ -1,0 +1,93 @@
+"""Invariants of the whole step (all six stages together) and of the run loop."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from steamlab.simulation import build_run, run_simulation
+
+FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")
+SMALL = ["grid.shape=[12,10,14]", "run.progress=false"]
+
+
+def snapshot(state):
+    d = state.droplets
+    return {k: getattr(state, k).copy() for k in FIELDS} | {
+        "drops": np.stack([a[: d.n].copy() for a in (d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m)])}
+
+
+def test_dt_zero_changes_nothing(compose):
+    run = build_run(compose(SMALL + ["run.dt=0.1"]))
+    st = run.stepper
+    st.initialise()
+    for _ in range(5):  # some flow and some droplets first
+        st.step(0.1)
+    before = snapshot(run.state)
+    st.step(0.0)
+    after = snapshot(run.state)
+    for k in before:
+        assert np.array_equal(before[k], after[k]), k
+
+
+def test_zero_sources_nothing_happens(compose):
+    run = build_run(compose(SMALL + ["scene.T_bottom=1.0", "scene.T_bottom_noise=0", "scene.qv_bottom=0",
+                                     "scene.qv_bottom_noise=0"]))
+    run.stepper.initialise()
+    for _ in range(10):
+        run.stepper.step(0.1)
+    s = run.state
+    assert s.droplets.n == 0
+    assert not s.u.any() and not s.v.any() and not s.w.any()
+    assert np.all(s.T == 1.0) and not s.qv.any()
+
+
+def test_switched_off_terms_are_not_built(compose):
+    cfg = compose(SMALL + ["scene.terms.particles=false", "scene.terms.confinement=false",
+                           "scene.terms.diffuse_temperature=false", "scene.terms.diffuse_vapor=false"])
+    run = build_run(cfg)
+    st = run.stepper
+    assert st.droplet_physics is None and run.state.droplets.capacity == 0
+    assert [type(f).__name__ for f in st.forces] == ["Buoyancy"]
+    assert not st.diffuse_T and not st.diffuse_v and st.D_coeff is None
+    st.initialise()
+    rep = st.step(0.1)
+    assert run.state.droplets.n == 0 and not run.state.steam.any()
+    assert rep.diffusion_substeps == 0
+
+
+def _diag(path):
+    ds = xr.open_dataset(path / "diagnostics.nc")
+    return ds[[v for v in ds.data_vars if not v.startswith("seconds_")]].load()
+
+
+def test_same_seed_same_numbers_other_seed_differs(compose, tmp_path):
+    cfg = compose(SMALL + ["run.steps=25", "output.fields_every=0"])
+    run_simulation(cfg, tmp_path / "a")
+    run_simulation(cfg, tmp_path / "b")
+    cfg2 = compose(SMALL + ["run.steps=25", "output.fields_every=0", "seed=7"])
+    run_simulation(cfg2, tmp_path / "c")
+    a, b, c = (_diag(tmp_path / n) for n in "abc")
+    xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+    fa = xr.open_dataset(tmp_path / "a" / "fields.nc").load()
+    fb = xr.open_dataset(tmp_path / "b" / "fields.nc").load()
+    xr.testing.assert_identical(fa.drop_attrs(), fb.drop_attrs())
+    assert not np.array_equal(a["steam_mass"].values, c["steam_mass"].values)
+
+
+def test_default_scene_condenses_above_surface_and_evaporates_higher(compose, tmp_path):
+    cfg = compose(["grid.shape=[24,24,24]", "run.steps=150", "run.progress=false", "output.fields_every=50"])
+    res = run_simulation(cfg, tmp_path / "r")
+    assert res["status"] == "completed"
+    d = xr.open_dataset(tmp_path / "r" / "diagnostics.nc")
+    assert d["steam_mass"][-1] > 0 and d["particle_count"][-1] > 100
+    assert float(d["evaporated_mass"].sum()) > 0.0  # steam does evaporate somewhere
+    f = xr.open_dataset(tmp_path / "r" / "fields.nc").isel(time=-1)
+    profile = f["steam"].mean(("x_c", "y_c")).values  # horizontal mean steam per layer
+    assert profile[0] == 0.0 or profile[0] < profile.max()  # not formed in the surface layer itself
+    assert profile.argmax() >= 1
+    # phase change conserves water; what the budget leaves is advection drift, small
+    assert abs(float(d["water_budget_error"][-1])) < 0.2
+    json.loads((tmp_path / "r" / "result.json").read_text())
