@@ -118,9 +118,22 @@ def _need(ok: bool, key: str, value, allowed: str) -> None:
         raise ConfigError(f"{key}={value!r} is not allowed: {allowed}")
 
 
+def _known_keys(section, schema, key: str) -> None:
+    """``+key=value`` bypasses the schema; catch keys the schema does not know."""
+    import dataclasses
+
+    allowed = {f.name for f in dataclasses.fields(schema)}
+    unknown = sorted(set(section.keys()) - allowed)
+    if unknown:
+        raise ConfigError(f"{key} has no key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+
+
 def validate(cfg) -> None:
     """Range checks on the composed config, before any work starts."""
     g, r, o, s = cfg.grid, cfg.run, cfg.output, cfg.scene
+    for section, schema, key in ((g, GridConfig, "grid"), (r, RunConfig, "run"), (o, OutputConfig, "output"),
+                                 (s, SceneConfig, "scene"), (s.terms, TermsConfig, "scene.terms")):
+        _known_keys(section, schema, key)
     _need(len(g.shape) == 3, "grid.shape", list(g.shape), "give three cell counts [nx, ny, nz]")
     for ax, n in zip("xyz", g.shape):
         _need(n >= 1, "grid.shape", list(g.shape), f"n{ax} must be >= 1")

@@ -146,6 +146,7 @@ def _step_s(s, z, beta):
 
 @jit(parallel=True)
 def _copy(src, dst):
+    """``dst = src``."""
     nz, ny, nx = src.shape
     for k in prange(nz):
         for j in range(ny):
@@ -169,6 +170,7 @@ def _fwd_pre(r, z, k, j, first):
 
 @jit(inline="always")
 def _fwd1(e, r, z, k, j):
+    """Forward substitution on row j of slab k (see :func:`ic0_apply`)."""
     _fwd_pre(r, z, k, j, True)
     a = z[k, j, 0] * e[k, j, 0]
     z[k, j, 0] = a
@@ -179,6 +181,7 @@ def _fwd1(e, r, z, k, j):
 
 @jit(inline="always")
 def _fwd2(e, r, z, k, j):
+    """Forward substitution on rows j, j + 1 of slab k, side by side."""
     _fwd_pre(r, z, k, j, True)
     _fwd_pre(r, z, k, j + 1, False)
     a = z[k, j, 0] * e[k, j, 0]
@@ -194,6 +197,7 @@ def _fwd2(e, r, z, k, j):
 
 @jit(inline="always")
 def _fwd4(e, r, z, k, j):
+    """Forward substitution on rows j .. j + 3 of slab k, side by side."""
     _fwd_pre(r, z, k, j, True)
     for jj in range(j + 1, j + 4):
         _fwd_pre(r, z, k, jj, False)
@@ -235,6 +239,7 @@ def _bwd_pre(e, z, k, j, first):
 
 @jit(inline="always")
 def _bwd1(e, r, z, k, j):
+    """Backward substitution on row j of slab k; returns r . z over the row."""
     _bwd_pre(e, z, k, j, True)
     last = r.shape[2] - 1
     a = z[k, j, last]
@@ -248,6 +253,7 @@ def _bwd1(e, r, z, k, j):
 
 @jit(inline="always")
 def _bwd2(e, r, z, k, j):
+    """Backward substitution on rows j, j - 1 of slab k, side by side; returns r . z over them."""
     _bwd_pre(e, z, k, j, True)
     _bwd_pre(e, z, k, j - 1, False)
     last = r.shape[2] - 1
@@ -268,6 +274,7 @@ def _bwd2(e, r, z, k, j):
 
 @jit(inline="always")
 def _bwd4(e, r, z, k, j):
+    """Backward substitution on rows j .. j - 3 of slab k, side by side; returns r . z over them."""
     _bwd_pre(e, z, k, j, True)
     for jj in range(j - 3, j):
         _bwd_pre(e, z, k, jj, False)

@@ -1,0 +1,87 @@
+"""``steamlab-bench``: median step and stage times of the default steam scene, after warm-up.
+
+The warm-up runs the scene until steam exists (so the particle stages do real work)
+and compiles every kernel; the measured steps follow.  Prints a table and JSON.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
+
+
+def bench_size(n: int, warmup: int, steps: int, overrides: list[str]) -> dict:
+    from .api import compose
+    from .simulation import build_run
+
+    cfg = compose([f"grid.shape=[{n},{n},{n}]", "run.progress=false", *overrides])
+    run = build_run(cfg)
+    st = run.stepper
+    st.initialise()
+    dt = float(cfg.run.dt)
+    for _ in range(warmup):
+        st.step(dt)
+    per = {s: [] for s in STAGES}
+    total, iters, resid = [], [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        rep = st.step(dt)
+        total.append(time.perf_counter() - t0)
+        for s in STAGES:
+            per[s].append(rep.seconds[s])
+        iters.append(rep.pressure.iterations)
+        resid.append(rep.pressure.residual)
+    return {
+        "size": n, "cells": n ** 3, "warmup_steps": warmup, "measured_steps": steps,
+        "median_step_ms": 1e3 * float(np.median(total)),
+        **{f"median_{s}_ms": 1e3 * float(np.median(per[s])) for s in STAGES},
+        "particles": int(run.state.droplets.n),
+        "pressure_iterations_median": float(np.median(iters)),
+        "pressure_residual_max": float(np.max(resid)),
+        "ns_per_cell": 1e9 * float(np.median(total)) / n ** 3,
+    }
+
+
+def machine() -> dict:
+    import numba
+
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "numba_threads": numba.get_num_threads(),
+            "python": platform.python_version(), "numba": numba.__version__}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="steamlab-bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64], help="cube edge lengths (default 32 64)")
+    ap.add_argument("--warmup", type=int, default=120, help="steps before timing (steam must exist; default 120)")
+    ap.add_argument("--steps", type=int, default=30, help="timed steps (default 30)")
+    ap.add_argument("--json", default=None, help="also write the results to this JSON file")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. scene=fig3_3 pressure.tol=1e-5")
+    a = ap.parse_args(argv)
+    rows = [bench_size(n, a.warmup, a.steps, a.overrides) for n in a.sizes]
+    out = {"machine": machine(), "overrides": a.overrides, "results": rows}
+    m = out["machine"]
+    print(f"# {m['cpu']}, {m['cores']} cores, numba {m['numba']} with {m['numba_threads']} threads")
+    cols = ["size", "median_step_ms"] + [f"median_{s}_ms" for s in STAGES] + ["particles", "pressure_iterations_median"]
+    print(" | ".join(c.replace("median_", "").replace("_ms", " ms") for c in cols))
+    for r in rows:
+        print(" | ".join(f"{r[c]:.2f}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+    print(json.dumps(out, indent=1))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
