@@ -6,8 +6,12 @@ allocation per step).  Definitions (grid units):
 - ``steam_mass`` = sum of droplet masses; ``vapor_mass`` = sum(qv) h^3.
 - ``water_budget_error`` = (W - W0 - E + O) / max(W0 + E, tiny) with W = vapour + steam,
   E the emitted water, O the water that left (vapour through the top, droplets
-  through the top and droplets back into the water).  Phase change conserves water
-  exactly; what remains is the mass drift of non-conservative advection.
+  through the top and droplets back into the water).  Phase change, diffusion and
+  the surface reset conserve water exactly (the budget closes to round-off without
+  flow); what remains is the mass semi-Lagrangian advection creates or destroys.
+  Most of it is made at the surface: under an up-flow the back-trace of the surface
+  layer is clipped at the floor, so the layer is never depleted and the reset never
+  sees the vapour it hands to the air above.
 - ``kinetic_energy`` = 1/2 sum over faces of (face velocity)^2 h^3 (the MAC energy).
 - ``max_speed`` = max over cells of |v| with v averaged to the centre; ``cfl`` =
   max over faces |component| dt / h.

@@ -63,8 +63,10 @@ def test_run_makes_steam_and_stays_divergence_free(small_run):
     count = diag["particle_count"].values
     assert steam[0] >= 0 and steam[-1] > 0 and count[-1] > 0
     assert steam[-1] > steam[0]
-    # projection tolerance 1e-6 relative: the divergence left is far below the velocity scale / h
-    assert np.all(diag["divergence_max"].values < 1e-4 * np.maximum(diag["max_speed"].values, 1e-12) + 1e-10)
+    # pressure.tol = 1e-6 (relative residual): no cell changes its volume by more than 10 tol per step
+    dt, tol = 0.1, 1e-6
+    assert np.all(diag["divergence_max"].values * dt < 10 * tol)
+    assert np.all(diag["pressure_residual"].values <= tol)
 
 
 def test_steps_and_overrides_from_the_issue(tmp_path):
