@@ -4,14 +4,13 @@ All reductions are serial numba loops over preallocated arrays (deterministic, n
 allocation per step).  Definitions (grid units):
 
 - ``steam_mass`` = sum of droplet masses; ``vapor_mass`` = sum(qv) h^3.
-- ``water_budget_error`` = (W - W0 - E + O) / max(W0 + E, tiny) with W = vapour + steam,
-  E the emitted water, O the water that left (vapour through the top, droplets
-  through the top and droplets back into the water).  Phase change, diffusion and
-  the surface reset conserve water exactly (the budget closes to round-off without
-  flow); what remains is the mass semi-Lagrangian advection creates or destroys.
-  Most of it is made at the surface: under an up-flow the back-trace of the surface
-  layer is clipped at the floor, so the layer is never depleted and the reset never
-  sees the vapour it hands to the air above.
+- ``water_budget_error`` = (W - W0 - E + O) / max(W0 + E, tiny) for the water of the
+  air: W = vapour above the surface layer (k >= 1) + all droplets; E the emitted
+  water, the flux through the top of the surface layer (upwind w q plus D_v dq/dz, the
+  surface layer holds the water's fixed values); O the water that left (vapour
+  through the top, droplets through the top or back into the water).  Phase change
+  and diffusion conserve water exactly and the budget closes to round-off without
+  flow; what remains is the mass the (non-conservative) advection scheme creates.
 - ``kinetic_energy`` = 1/2 sum over faces of (face velocity)^2 h^3 (the MAC energy).
 - ``max_speed`` = max over cells of |v| with v averaged to the centre; ``cfl`` =
   max over faces |component| dt / h.
@@ -177,13 +176,46 @@ def nusselt(T, w, D_t, T_a, h):
 
 
 @jit
+def air_vapor(qv):
+    """Vapour in the air, sum of qv over the layers above the surface layer (k >= 1), per h^3."""
+    nz, ny, nx = qv.shape
+    s = 0.0
+    for k in range(1, nz):
+        for j in range(ny):
+            for i in range(nx):
+                s += qv[k, j, i]
+    return s
+
+
+@jit
+def surface_vapor_flux(w, qv, T, D_0, h, dt):
+    """Vapour the surface layer gives the air in one step through the face k = 1.
+
+    Upwind advective flux w q (q of the layer the air comes from) plus the diffusive
+    flux D_v (q_0 - q_1) / h with D_v = D_0 T on the face, times h^2 dt.
+    """
+    nz, ny, nx = qv.shape
+    if nz < 2:
+        return 0.0
+    s = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            a = w[1, j, i]
+            q = qv[0, j, i] if a > 0.0 else qv[1, j, i]
+            s += a * q + D_0 * 0.5 * (T[0, j, i] + T[1, j, i]) * (qv[0, j, i] - qv[1, j, i]) / h
+    return s * h * h * dt
+
+
+@jit
 def top_vapor_outflow(w, qv, h, dt):
-    """Vapour carried out through the open top face in one step: sum max(w, 0) qv h^2 dt."""
+    """Net vapour carried through the open top in one step: sum w qv_top h^2 dt.
+
+    Air leaving takes the top layer's vapour; air entering brings the same value, since
+    a back-trace clipped at the top samples the top layer (zero gradient).
+    """
     nz, ny, nx = qv.shape
     s = 0.0
     for j in range(ny):
         for i in range(nx):
-            a = w[nz, j, i]
-            if a > 0.0:
-                s += a * qv[nz - 1, j, i]
+            s += w[nz, j, i] * qv[nz - 1, j, i]
     return s * h * h * dt

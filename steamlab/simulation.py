@@ -125,11 +125,11 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
             ts = time.perf_counter()
             rep = stepper.step(dt)
             t_step = time.perf_counter() - ts
-            emitted += rep.emitted
+            emitted += rep.surface_flux
             outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
             vapor = dg.field_sum(state.qv) * grid.cell_volume
             steam = state.droplets.total_mass()
-            W = vapor + steam
+            W = dg.air_vapor(state.qv) * grid.cell_volume + steam
             vmax_face = dg.max_face_speed(state.u, state.v, state.w)
             values = {
                 "steam_mass": steam,

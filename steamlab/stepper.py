@@ -45,6 +45,7 @@ class StepReport:
     evaporated: float = 0.0
     capped: float = 0.0
     emitted: float = 0.0
+    surface_flux: float = 0.0
     vapor_out: float = 0.0
     droplets_out: float = 0.0
     droplets_to_water: float = 0.0
@@ -93,7 +94,7 @@ class Stepper:
             a.fill(0.0)
         s.droplets.n = 0
         self.emitter.apply(s, 0.0)
-        return dg.field_sum(s.qv) * self.grid.cell_volume
+        return dg.air_vapor(s.qv) * self.grid.cell_volume
 
     def step(self, dt: float) -> StepReport:
         s, g, rep = self.state, self.grid, StepReport()
@@ -119,6 +120,7 @@ class Stepper:
         sec["velocity"] = t3 - t2
 
         rep.vapor_out = dg.top_vapor_outflow(s.w, s.qv, g.h, dt)
+        rep.surface_flux = dg.surface_vapor_flux(s.w, s.qv, s.T, self.scene.D_0 if self.diffuse_v else 0.0, g.h, dt)
         self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b)
         s.swap_scalar("T")
         self.advection.advect_scalar(g, s.qv, s.u, s.v, s.w, dt, s.qv_b)
