@@ -37,3 +37,5 @@ particle_mass: 0.05 # droplet mass: a few droplets per steam cell, thousands ali
 max_particles: 400000
 gravity: [0.0, 0.0, -0.01]  # droplet gravity (2.10); small: droplets of a few micrometres barely settle
 wind: [0.0, 0.0, 0.0]       # external force f (2.2): none in the thesis's scenes
+# noise feature size: conf/noise/perlin.yaml, scale = 8 cells (four features across 32);
+# the thesis shows a few blotches across its surface
