@@ -1,7 +1,7 @@
 """Structured-config schemas (Hydra ConfigStore) and the checks run before any work starts.
 
 The top-level schema ``config_schema`` types ``grid``, ``run``, ``output`` and
-``seed``; the scene schema ``scene/scene_schema`` types every physical parameter;
+``seed``; the scene schema ``schema/scene/scene`` types every physical parameter;
 each plugin's parameter dataclass is its group's schema (see registry.py).  Hydra
 then rejects a misspelt key or a wrong type with the key named, and ``validate``
 rejects values out of range with the key, the value and what is allowed.
@@ -105,7 +105,7 @@ def store() -> None:
 
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
-    cs.store(group="scene", name="scene_schema", node=SceneConfig)
+    cs.store(group="schema/scene", name="scene", node=SceneConfig)
     store_schemas()
 
 

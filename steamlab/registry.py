@@ -4,7 +4,7 @@ Every swappable component (an advection scheme, a pressure solver, ...) is a cla
 registered under a *kind* (which is also its Hydra config group and its subpackage)
 and a *name* (its config file, ``conf/<kind>/<name>.yaml``).  Each plugin declares a
 parameter dataclass; that dataclass is stored in Hydra's ConfigStore as the schema of
-its config file (``<name>_schema``), so a misspelt key or a wrong type fails before a
+its config file (``schema/<kind>/<name>``), so a misspelt key or a wrong type fails before a
 run starts.  Plugins of other packages arrive through the entry-point group
 ``steamlab.plugins``: each entry point names a module whose import registers them.
 """
@@ -130,15 +130,16 @@ def build(kind: str, cfg: Any, **context: Any) -> Any:
     return info(kind, params.name).cls(params, **context)
 
 
-def schema_name(name: str) -> str:
-    return f"{name}_schema"
-
-
 def store_schemas() -> None:
-    """Store every plugin's parameter dataclass in Hydra's ConfigStore as ``<kind>/<name>_schema``."""
+    """Store every plugin's parameter dataclass in Hydra's ConfigStore as ``schema/<kind>/<name>``.
+
+    A plugin's config file ``conf/<kind>/<name>.yaml`` starts with the defaults entry
+    ``/schema/<kind>/<name>@_here_``.  The schemas live in their own group so that they
+    do not show up among a kind's choices.
+    """
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
     for kind in KINDS:
         for name, pi in _kind(kind).items():
-            cs.store(group=kind, name=schema_name(name), node=pi.params)
+            cs.store(group=f"schema/{kind}", name=name, node=pi.params)

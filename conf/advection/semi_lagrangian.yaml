@@ -1,6 +1,6 @@
 # Semi-Lagrangian back-tracing (Stam 1999); interpolation: linear | monotone_cubic (Fedkiw 2001, limited)
 defaults:
-  - semi_lagrangian_schema
+  - /schema/advection/semi_lagrangian@_here_
   - _self_
 name: semi_lagrangian
 interpolation: linear

@@ -1,6 +1,6 @@
 # Forward-Euler diffusion, sub-stepped to dt <= safety * h^2 / (6 D_max), at most max_substeps sub-steps
 defaults:
-  - explicit_schema
+  - /schema/diffusion/explicit@_here_
   - _self_
 name: explicit
 substep: true

@@ -1,5 +1,5 @@
 # No diffusion: scalars are copied unchanged
 defaults:
-  - none_schema
+  - /schema/diffusion/none@_here_
   - _self_
 name: none

@@ -1,5 +1,5 @@
 # No emitter noise: n = 0.5 everywhere (the mean of n)
 defaults:
-  - none_schema
+  - /schema/noise/none@_here_
   - _self_
 name: none

@@ -1,6 +1,6 @@
 # Perlin improved noise (2002) on the emitter; scale: feature size (grid length units), speed: lattice units per unit time
 defaults:
-  - perlin_schema
+  - /schema/noise/perlin@_here_
   - _self_
 name: perlin
 scale: 8.0

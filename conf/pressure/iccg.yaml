@@ -1,6 +1,6 @@
 # Incomplete-Cholesky preconditioned CG (thesis A.3). tol: relative residual ||b - Ap|| / ||b||.
 defaults:
-  - iccg_schema
+  - /schema/pressure/iccg@_here_
   - _self_
 name: iccg
 tol: 1.0e-6

@@ -1,5 +1,5 @@
 # No rendering: no frames, no animation.
 defaults:
-  - none_schema
+  - /schema/render/none@_here_
   - _self_
 name: none

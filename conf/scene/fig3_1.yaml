@@ -5,7 +5,7 @@
 # where it comes from is said beside it.  Units are grid units (h = 1, T_a = 1:
 # the thesis is dimensionless, MODEL.md decision 9).
 defaults:
-  - scene_schema
+  - /schema/scene/scene@_here_
   - _self_
 name: fig3_1
 description: "Table 3.1 / Fig 3.1: rho=1, T_a=1, bottom vapour 0.5 + 1.0 noise"

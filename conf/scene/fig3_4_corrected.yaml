@@ -3,7 +3,7 @@
 # where it comes from is said beside it.  Units are grid units (h = 1, T_a = 1:
 # the thesis is dimensionless, MODEL.md decision 9).
 defaults:
-  - scene_schema
+  - /schema/scene/scene@_here_
   - override /noise@_global_.noise: none   # Table 3.1: no noise (the noise group, not scene.noise)
   - _self_
 name: fig3_4_corrected
