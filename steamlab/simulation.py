@@ -78,6 +78,12 @@ def _cause(name: str, values: dict, cfg) -> str:
     return "; ".join(hints)
 
 
+def _unstable(n: int, state: State, where: str, values: dict, cfg, extra: str = "") -> SimulationError:
+    return SimulationError(
+        f"run went unstable at step {n} (t={state.time:.4g}): non-finite {where}; likely cause: "
+        f"{_cause(where, values, cfg)}. diagnostics.nc and fields.nc keep every step written before it.{extra}")
+
+
 def _bad_field(state: State) -> str | None:
     for name, arr in (("temperature", state.T), ("vapor", state.qv), ("u", state.u), ("v", state.v),
                       ("w", state.w), ("pressure", state.p), ("steam", state.steam)):
@@ -123,7 +129,13 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     try:
         for n in range(1, steps + 1):
             ts = time.perf_counter()
-            rep = stepper.step(dt)
+            try:
+                rep = stepper.step(dt)
+            except (ValueError, ArithmeticError) as exc:
+                where = _bad_field(state)
+                if where is None:
+                    raise
+                raise _unstable(n, state, where, values, cfg, f" ({exc})") from exc
             t_step = time.perf_counter() - ts
             emitted += rep.surface_flux
             outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
@@ -165,10 +177,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                 bad = [k for k in ("vapor_mass", "steam_mass", "kinetic_energy", "temperature_mean") if not math.isfinite(values[k])]
                 if bad:
                     where = _bad_field(state) or bad[0]
-                    raise SimulationError(
-                        f"run went unstable at step {n} (t={state.time:.4g}): non-finite {where}; "
-                        f"likely cause: {_cause(where, values, cfg)}. diagnostics.nc and fields.nc keep every step "
-                        f"written before it.")
+                    raise _unstable(n, state, where, values, cfg)
             if every and n % every == 0 and n != steps:
                 fields_w.write(state)
             if bar is not None:

@@ -101,3 +101,18 @@ def test_water_budget_closes_without_flow(compose, tmp_path):
     assert float(d["max_speed"].max()) == 0.0
     assert np.abs(d["water_budget_error"].values).max() < 1e-12
     json.loads((tmp_path / "r" / "result.json").read_text())
+
+
+def test_blow_up_stops_with_field_step_and_keeps_files(compose, tmp_path):
+    from steamlab.simulation import SimulationError
+
+    cfg = compose(SMALL + ["run.steps=20", "scene.k_b=1e306", "output.fields_every=1"])
+    with pytest.raises(SimulationError) as e:
+        run_simulation(cfg, tmp_path / "r")
+    msg = str(e.value)
+    assert "step 1" in msg and "non-finite" in msg and "likely cause" in msg
+    res = json.loads((tmp_path / "r" / "result.json").read_text())
+    assert res["status"] == "failed" and "non-finite" in res["error"]
+    d = xr.open_dataset(tmp_path / "r" / "diagnostics.nc")
+    assert d.sizes["time"] <= 1  # nothing after the bad step
+    xr.open_dataset(tmp_path / "r" / "fields.nc").load()
