@@ -46,32 +46,40 @@ def _clip(x, hi):
     return x
 
 
-@jit(parallel=True)
-def _advect_kernel(q, ox, oy, oz, u, v, w, s, lx, ly, lz, cubic, rk2, out):
-    """out[k, j, i] = q at the departure point of sample (i + ox, j + oy, k + oz) (grid units).
+@jit
+def _departure(u, v, w, x, y, z, s, lx, ly, lz, rk2):
+    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box."""
+    vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0)
+    if rk2:
+        vx, vy, vz = sample_velocity(u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0)
+    return _clip(x - s * vx, lx), _clip(y - s * vy, ly), _clip(z - s * vz, lz)
 
-    ``s`` = dt / h converts a velocity into a displacement in cells; (lx, ly, lz)
-    = (nx, ny, nz) is the domain box in cells; ``cubic`` and ``rk2`` are 0/1 flags.
+
+# Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
+@jit(parallel=True)
+def _advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+    """out[k, j, i] = q (trilinear) at the departure point of sample (i + ox, j + oy, k + oz).
+
+    Positions in cells: ``s`` = dt / h turns a velocity into a displacement in cells;
+    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag.
     """
     nk, nj, ni = out.shape
     for k in numba.prange(nk):
-        z = k + oz
         for j in range(nj):
-            y = j + oy
             for i in range(ni):
-                x = i + ox
-                vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0)
-                if rk2:
-                    vx, vy, vz = sample_velocity(
-                        u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0
-                    )
-                xd = _clip(x - s * vx, lx)
-                yd = _clip(y - s * vy, ly)
-                zd = _clip(z - s * vz, lz)
-                if cubic:
-                    out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0)
-                else:
-                    out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
+                xd, yd, zd = _departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
+                out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
+
+
+@jit(parallel=True)
+def _advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+    """As :func:`_advect_linear`, with the limited tricubic interpolation."""
+    nk, nj, ni = out.shape
+    for k in numba.prange(nk):
+        for j in range(nj):
+            for i in range(ni):
+                xd, yd, zd = _departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
+                out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0)
 
 
 def _check(name: str, a: np.ndarray, shape: tuple[int, int, int], *inputs: np.ndarray) -> None:
@@ -101,13 +109,13 @@ class SemiLagrangian:
                 f"advection.backtrace={params.backtrace!r} is not supported; allowed: {', '.join(BACKTRACES)}"
             )
         self.params = params
-        self._cubic = int(params.interpolation == "monotone_cubic")
+        self._kernel = _advect_cubic if params.interpolation == "monotone_cubic" else _advect_linear
         self._rk2 = int(params.backtrace == "rk2")
 
     def _run(self, grid, q, off, u, v, w, dt, out) -> None:
-        _advect_kernel(
+        self._kernel(
             q, off[0], off[1], off[2], u, v, w, float(dt) / grid.h,
-            float(grid.nx), float(grid.ny), float(grid.nz), self._cubic, self._rk2, out,
+            float(grid.nx), float(grid.ny), float(grid.nz), self._rk2, out,
         )
 
     def _check_velocity(self, grid, u, v, w) -> None:

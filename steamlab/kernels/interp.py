@@ -48,7 +48,7 @@ def sample_linear(q, ox, oy, oz, x, y, z, inv_h):
     return c0 * (1.0 - tz) + c1 * tz
 
 
-@jit(inline="always")
+@jit
 def sample_velocity(u, v, w, x, y, z, inv_h):
     """Air velocity (ux, uy, uz) at the physical point (x, y, z) from the MAC face velocities."""
     ux = sample_linear(u, 0.0, 0.5, 0.5, x, y, z, inv_h)

@@ -178,6 +178,18 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
             died[c] = nd
 
 
+@jit(inline="always")
+def _move_droplet(x, y, z, vx, vy, vz, m, src, dst):
+    """Copy droplet ``src`` into slot ``dst`` (stable compaction)."""
+    x[dst] = x[src]
+    y[dst] = y[src]
+    z[dst] = z[src]
+    vx[dst] = vx[src]
+    vy[dst] = vy[src]
+    vz[dst] = vz[src]
+    m[dst] = m[src]
+
+
 @jit
 def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count, evap_mass, died,
                                 spawn_start, granted):
@@ -198,13 +210,7 @@ def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count
         for p in range(n):
             if m[p] > 0.0:
                 if w != p:
-                    x[w] = x[p]
-                    y[w] = y[p]
-                    z[w] = z[p]
-                    vx[w] = vx[p]
-                    vy[w] = vy[p]
-                    vz[w] = vz[p]
-                    m[w] = m[p]
+                    _move_droplet(x, y, z, vx, vy, vz, m, p, w)
                 w += 1
         n_died = n - w
     free = capacity - w
@@ -301,13 +307,7 @@ def _compact_leavers(x, y, z, vx, vy, vz, m, n, fate):
         f = fate[p]
         if f == 0:
             if w != p:
-                x[w] = x[p]
-                y[w] = y[p]
-                z[w] = z[p]
-                vx[w] = vx[p]
-                vy[w] = vy[p]
-                vz[w] = vz[p]
-                m[w] = m[p]
+                _move_droplet(x, y, z, vx, vy, vz, m, p, w)
             w += 1
         elif f == 1:
             top_mass += m[p]

@@ -86,7 +86,7 @@ def _centre_velocity(u, v, w, cx, cy, cz):
                 cz[k, j, i] = 0.5 * (w[k, j, i] + w[k + 1, j, i])
 
 
-@jit(inline="always")
+@jit
 def _d(a, k, j, i, axis, inv_h):
     """Central difference of a along axis at cell (k,j,i), one-sided at the array ends."""
     nz, ny, nx = a.shape

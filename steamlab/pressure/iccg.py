@@ -63,7 +63,7 @@ def ic0_factor(inv_e):
                 inv_e[k, j, i] = 1.0 / (d - lower)
 
 
-@jit(inline="always")
+@jit
 def _a_row(x, out, k, j):
     """``out[k, j, :] = (A x)[k, j, :]``."""
     nz, ny, nx = x.shape
@@ -154,7 +154,7 @@ def _copy(src, dst):
                 dst[k, j, i] = src[k, j, i]
 
 
-@jit(inline="always")
+@jit
 def _fwd_pre(r, z, k, j, first):
     """z[k, j, :] = r + q of the cell below (+ q of the row before, for a block's first row)."""
     nx = r.shape[2]
@@ -168,7 +168,7 @@ def _fwd_pre(r, z, k, j, first):
             z[k, j, i] += z[k, j - 1, i]
 
 
-@jit(inline="always")
+@jit
 def _fwd1(e, r, z, k, j):
     """Forward substitution on row j of slab k (see :func:`ic0_apply`)."""
     _fwd_pre(r, z, k, j, True)
@@ -179,7 +179,7 @@ def _fwd1(e, r, z, k, j):
         z[k, j, i] = a
 
 
-@jit(inline="always")
+@jit
 def _fwd2(e, r, z, k, j):
     """Forward substitution on rows j, j + 1 of slab k, side by side."""
     _fwd_pre(r, z, k, j, True)
@@ -195,7 +195,7 @@ def _fwd2(e, r, z, k, j):
         z[k, j + 1, i] = b
 
 
-@jit(inline="always")
+@jit
 def _fwd4(e, r, z, k, j):
     """Forward substitution on rows j .. j + 3 of slab k, side by side."""
     _fwd_pre(r, z, k, j, True)
@@ -220,7 +220,7 @@ def _fwd4(e, r, z, k, j):
         z[k, j + 3, i] = d
 
 
-@jit(inline="always")
+@jit
 def _bwd_pre(e, z, k, j, first):
     """z[k, j, :] = q + (z of the cell above (+ z of the row after, for a block's first row)) / E."""
     nz, ny, nx = z.shape
@@ -237,7 +237,7 @@ def _bwd_pre(e, z, k, j, first):
             z[k, j, i] += e[k, j, i] * z[k, j + 1, i]
 
 
-@jit(inline="always")
+@jit
 def _bwd1(e, r, z, k, j):
     """Backward substitution on row j of slab k; returns r . z over the row."""
     _bwd_pre(e, z, k, j, True)
@@ -251,7 +251,7 @@ def _bwd1(e, r, z, k, j):
     return ra
 
 
-@jit(inline="always")
+@jit
 def _bwd2(e, r, z, k, j):
     """Backward substitution on rows j, j - 1 of slab k, side by side; returns r . z over them."""
     _bwd_pre(e, z, k, j, True)
@@ -272,7 +272,7 @@ def _bwd2(e, r, z, k, j):
     return ra + rb
 
 
-@jit(inline="always")
+@jit
 def _bwd4(e, r, z, k, j):
     """Backward substitution on rows j .. j - 3 of slab k, side by side; returns r . z over them."""
     _bwd_pre(e, z, k, j, True)
