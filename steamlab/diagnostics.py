@@ -56,6 +56,7 @@ NAMES = {
 STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
 TIMING_NAMES = {f"seconds_{s}": ("s", f"wall time of the {s.replace('_', ' ')} stage") for s in STAGES}
 TIMING_NAMES["seconds_step"] = ("s", "wall time of the whole step")
+TIMING_NAMES["seconds_render"] = ("s", "wall time of rendering and writing this step's frame (0 without a frame)")
 
 
 @jit

@@ -9,6 +9,7 @@ also when the run fails.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import time
@@ -21,12 +22,16 @@ from omegaconf import DictConfig, OmegaConf
 from . import diagnostics as dg
 from .config import validate
 from .grid import MacGrid
+from .io.frames import frame_path, make_animation, write_frame
 from .io.netcdf import DiagnosticsWriter, FieldsWriter
 from .io.provenance import provenance
 from .kernels.mac import divergence_max
 from .registry import build
 from .state import State
 from .stepper import Stepper
+
+
+log = logging.getLogger("steamlab")
 
 
 class SimulationError(RuntimeError):
@@ -109,11 +114,19 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     steps, dt = int(cfg.run.steps), float(cfg.run.dt)
     attrs = provenance(OmegaConf.to_yaml(cfg, resolve=True), choices or {}, overrides or [], int(cfg.seed))
     names = dict(dg.NAMES, **dg.TIMING_NAMES)
+    renderer = run.render if getattr(run.render, "enabled", False) else None
+    frames_every = int(cfg.output.frames_every) if renderer is not None else 0
+    frames_dir = out_dir / "frames"
     diag_w = DiagnosticsWriter(out_dir / "diagnostics.nc", names, attrs)
     fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs)
     result = {"status": "running", "steps_requested": steps, "steps_completed": 0, "out_dir": str(out_dir)}
     W0 = stepper.initialise()
     fields_w.write(state)
+
+    def render_frame() -> float:
+        t0 = time.perf_counter()
+        write_frame(renderer.render(grid, state.steam, state.droplets), frame_path(frames_dir, state.step))
+        return time.perf_counter() - t0
     emitted = outflow = 0.0
     values: dict = {}
     timings = {k: [] for k in names if k.startswith("seconds_")}
@@ -169,6 +182,8 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
             }
             for s_name, sec in rep.seconds.items():
                 values[f"seconds_{s_name}"] = sec
+            t_render = render_frame() if frames_every and n % frames_every == 0 else 0.0
+            values["seconds_render"] = t_render
             for k in timings:
                 timings[k].append(values[k])
             diag_w.write(state.step, state.time, values)
@@ -186,6 +201,9 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                     bar.set_postfix(particles=state.droplets.n, steam=f"{steam:.3g}", refresh=False)
         if steps > 0:
             fields_w.write(state)
+        if frames_every:
+            anim = make_animation(frames_dir, out_dir)
+            result["animation"] = anim.name if anim else None
         result["status"] = "completed"
     except Exception as exc:  # recorded, then re-raised for the caller to report
         result["status"] = "failed"
@@ -206,6 +224,13 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
             **{f"median_{k}": float(np.median(v[1:] if len(v) > 1 else v)) if v else 0.0 for k, v in timings.items()},
         }
         write_result(out_dir, result)
+        if result["steps_completed"] > 0:
+            try:
+                from .plots import save_diagnostics_plot
+
+                save_diagnostics_plot(out_dir / "diagnostics.nc", out_dir / "diagnostics.png", cfg.scene.name)
+            except Exception as exc:  # a plot must never cost a run its results
+                log.warning("diagnostics.png not written: %s", exc)
     return result
 
 

@@ -1,0 +1,38 @@
+"""Re-rendering of saved fields (``steamlab-render``): the steam of every snapshot in fields.nc."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import netCDF4
+import numpy as np
+
+from .grid import MacGrid
+from .io.frames import frame_path, make_animation, write_frame
+
+
+def render_saved(source: Path, overrides: list[str], out: Path | None = None, fps: int = 12) -> Path:
+    """Render every snapshot of ``source`` (a run directory or a fields.nc) into ``out``."""
+    from .api import compose
+    from .registry import build
+
+    nc = source / "fields.nc" if source.is_dir() else source
+    if not nc.exists():
+        raise FileNotFoundError(f"no fields.nc at {nc}")
+    out = Path(out) if out else nc.parent / "render"
+    if not any(o.split("=")[0] == "render" for o in overrides):
+        overrides = ["render=raycast", *overrides]
+    cfg = compose(list(overrides))
+    with netCDF4.Dataset(nc) as ds:
+        nz, ny, nx = ds["steam"].shape[1:]
+        h = float(ds.getncattr("cell_size")) if "cell_size" in ds.ncattrs() else 1.0
+        grid = MacGrid(nx, ny, nz, h)
+        renderer = build("render", cfg.render, grid=grid)
+        if not getattr(renderer, "enabled", False):
+            raise ValueError(f"render={cfg.render.name} draws nothing; use render=raycast")
+        steps = ds["step"][:]
+        frames = out / "frames"
+        for t in range(len(steps)):
+            steam = np.asarray(ds["steam"][t], dtype=np.float64)
+            write_frame(renderer.render(grid, steam, None), frame_path(frames, int(steps[t])))
+    make_animation(frames, out, fps)
+    return out
