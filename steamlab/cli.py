@@ -27,10 +27,13 @@ def _task(cfg: DictConfig) -> dict | None:
     hc = HydraConfig.get()
     out_dir = Path(cfg.output.dir) if cfg.output.dir else Path(hc.runtime.output_dir)
     multirun = hc.mode == RunMode.MULTIRUN
-    if cfg.run.numba_threads:
+    threads = int(cfg.run.numba_threads) or int(hc.launcher.get("cpus_per_task") or 0)  # submitit's cap
+    if threads:
         import numba
 
-        numba.set_num_threads(min(int(cfg.run.numba_threads), numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    if multirun:  # bars of parallel workers interleave
+        cfg.run.progress = False
     choices = {k: v for k, v in hc.runtime.choices.items() if not k.startswith("hydra")}
     overrides = list(hc.overrides.task)
     try:

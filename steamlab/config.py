@@ -107,6 +107,11 @@ def store() -> None:
     cs.store(name="config_schema", node=Config)
     cs.store(group="schema/scene", name="scene", node=SceneConfig)
     store_schemas()
+    try:  # the studies' search path: Hydra's plugin scan misses it in editable installs
+        from hydra_plugins.steamlab_searchpath.steamlab_searchpath import register
+    except ImportError:
+        return
+    register()
 
 
 class ConfigError(ValueError):
@@ -131,6 +136,9 @@ def _known_keys(section, schema, key: str) -> None:
 def validate(cfg) -> None:
     """Range checks on the composed config, before any work starts."""
     g, r, o, s = cfg.grid, cfg.run, cfg.output, cfg.scene
+    if "experiment" in cfg:
+        raise ConfigError(f"experiment={cfg.experiment!r} was not loaded as a study from experiments/ "
+                          "(its search path is missing); a study must change the run, not add a key")
     for section, schema, key in ((g, GridConfig, "grid"), (r, RunConfig, "run"), (o, OutputConfig, "output"),
                                  (s, SceneConfig, "scene"), (s.terms, TermsConfig, "scene.terms")):
         _known_keys(section, schema, key)

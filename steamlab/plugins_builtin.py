@@ -11,6 +11,7 @@ MODULES = (
     "steamlab.drag.exponential",
     "steamlab.drag.explicit",
     "steamlab.render.none",
+    "steamlab.render.raycast",
 )
 
 for _m in MODULES:

@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
@@ -113,6 +114,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     grid, state, stepper = run.grid, run.state, run.stepper
     steps, dt = int(cfg.run.steps), float(cfg.run.dt)
     attrs = provenance(OmegaConf.to_yaml(cfg, resolve=True), choices or {}, overrides or [], int(cfg.seed))
+    attrs["numba_threads"] = numba.get_num_threads()  # timings are comparable only at equal thread counts
     names = dict(dg.NAMES, **dg.TIMING_NAMES)
     renderer = run.render if getattr(run.render, "enabled", False) else None
     frames_every = int(cfg.output.frames_every) if renderer is not None else 0
@@ -221,6 +223,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
             "seconds_total": time.perf_counter() - t_start,
             "seconds_loop": loop,
             "steps_per_second": result["steps_completed"] / loop if loop > 0 else 0.0,
+            "numba_threads": numba.get_num_threads(),
             **{f"median_{k}": float(np.median(v[1:] if len(v) > 1 else v)) if v else 0.0 for k, v in timings.items()},
         }
         write_result(out_dir, result)
