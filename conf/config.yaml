@@ -9,7 +9,7 @@ defaults:
   - pressure: iccg
   - noise: perlin
   - drag: exponential
-  - render: none
+  - render: raycast
   - scene: fig3_1          # after the plugin groups, so a scene may override them (fig3_4: noise=none)
   - _self_
 

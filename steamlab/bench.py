@@ -1,7 +1,8 @@
 """``steamlab-bench``: median step and stage times of the default steam scene, after warm-up.
 
 The warm-up runs the scene until steam exists (so the particle stages do real work)
-and compiles every kernel; the measured steps follow.  Prints a table and JSON.
+and compiles every kernel; the measured steps follow.  ``--render PX`` also times a
+PX x PX ray-cast frame of the field the steps left.  Prints a table and JSON.
 """
 from __future__ import annotations
 
@@ -16,11 +17,11 @@ import numpy as np
 STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
 
 
-def bench_size(n: int, warmup: int, steps: int, overrides: list[str]) -> dict:
+def bench_size(n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0) -> dict:
     from .api import compose
     from .simulation import build_run
 
-    cfg = compose([f"grid.shape=[{n},{n},{n}]", "run.progress=false", *overrides])
+    cfg = compose([f"grid.shape=[{n},{n},{n}]", "run.progress=false", "render=none", *overrides])
     run = build_run(cfg)
     st = run.stepper
     st.initialise()
@@ -37,8 +38,20 @@ def bench_size(n: int, warmup: int, steps: int, overrides: list[str]) -> dict:
             per[s].append(rep.seconds[s])
         iters.append(rep.pressure.iterations)
         resid.append(rep.pressure.residual)
+    render_ms = None
+    if render_px:
+        from .registry import build
+
+        rcfg = compose(["render=raycast", f"render.width={render_px}", f"render.height={render_px}"]).render
+        renderer = build("render", rcfg, grid=run.grid)
+        times = []
+        for _ in range(6):
+            t0 = time.perf_counter()
+            renderer.render(run.grid, run.state.steam, run.state.droplets)
+            times.append(time.perf_counter() - t0)
+        render_ms = 1e3 * float(np.median(times[1:]))
     return {
-        "size": n, "cells": n ** 3, "warmup_steps": warmup, "measured_steps": steps,
+        "size": n, "cells": n ** 3, "render_px": render_px, "median_render_ms": render_ms, "warmup_steps": warmup, "measured_steps": steps,
         "median_step_ms": 1e3 * float(np.median(total)),
         **{f"median_{s}_ms": 1e3 * float(np.median(per[s])) for s in STAGES},
         "particles": int(run.state.droplets.n),
@@ -66,14 +79,18 @@ def main(argv=None) -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64], help="cube edge lengths (default 32 64)")
     ap.add_argument("--warmup", type=int, default=120, help="steps before timing (steam must exist; default 120)")
     ap.add_argument("--steps", type=int, default=30, help="timed steps (default 30)")
+    ap.add_argument("--render", type=int, default=0, metavar="PX",
+                    help="also time one PX x PX render=raycast frame of the final field (median of 5 after warm-up)")
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. scene=fig3_3 pressure.tol=1e-5")
     a = ap.parse_args(argv)
-    rows = [bench_size(n, a.warmup, a.steps, a.overrides) for n in a.sizes]
+    rows = [bench_size(n, a.warmup, a.steps, a.overrides, a.render) for n in a.sizes]
     out = {"machine": machine(), "overrides": a.overrides, "results": rows}
     m = out["machine"]
     print(f"# {m['cpu']}, {m['cores']} cores, numba {m['numba']} with {m['numba_threads']} threads")
     cols = ["size", "median_step_ms"] + [f"median_{s}_ms" for s in STAGES] + ["particles", "pressure_iterations_median"]
+    if a.render:
+        cols.append("median_render_ms")
     print(" | ".join(c.replace("median_", "").replace("_ms", " ms") for c in cols))
     for r in rows:
         print(" | ".join(f"{r[c]:.2f}" if isinstance(r[c], float) else str(r[c]) for c in cols))
