@@ -16,6 +16,10 @@ allocation per step).  Definitions (grid units):
   max over faces |component| dt / h.
 - ``plume_asymmetry`` = |horizontal steam centroid - domain centre|, each axis in
   units of its domain width (0 for a centred plume).
+- ``steam_radius`` = steam-weighted mean horizontal distance of the steam from the
+  vertical centre axis, each axis in units of its domain width: 0.383
+  (= (sqrt 2 + asinh 1) / 6) for steam spread evenly over the floor plan, more when it
+  sits near the walls, less when it gathers in the middle (0 without steam).
 - ``circulation_index`` = share of the horizontal kinetic energy in the horizontal
   wavenumber k_h = 0, i.e. the layer-mean horizontal flow: sum_k (U_k^2 + V_k^2) /
   mean-square horizontal speed, U_k the mean u of layer k.  One domain-filling
@@ -44,6 +48,7 @@ NAMES = {
     "pressure_iterations": ("1", "iterations of the pressure solver"),
     "pressure_residual": ("1", "relative residual of the pressure solve"),
     "plume_asymmetry": ("1", "offset of the horizontal steam centroid from the domain centre, in domain widths"),
+    "steam_radius": ("1", "steam-weighted mean horizontal distance from the centre axis, in domain widths (uniform: 0.383)"),
     "circulation_index": ("1", "share of horizontal kinetic energy in the layer-mean (k_h = 0) flow"),
     "nusselt": ("1", "surface heat flux over the conductive flux D_t (T_surface - T_a) / H"),
     "temperature_mean": ("1", "mean air temperature (grid units)"),
@@ -102,7 +107,9 @@ def max_centre_speed(u, v, w):
                 b = 0.5 * (v[k, j, i] + v[k, j + 1, i])
                 c = 0.5 * (w[k, j, i] + w[k + 1, j, i])
                 s = a * a + b * b + c * c
-                if not (s <= m2):  # also catches NaN
+                if s != s:
+                    return np.nan  # the NaN guard must see it
+                if s > m2:
                     m2 = s
     return np.sqrt(m2)
 
@@ -125,6 +132,28 @@ def plume_asymmetry(steam, h):
     dx = (sx / m - 0.5 * nx) / nx
     dy = (sy / m - 0.5 * ny) / ny
     return np.sqrt(dx * dx + dy * dy)
+
+
+@jit
+def steam_radius(steam):
+    nz, ny, nx = steam.shape
+    m = 0.0
+    r = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            dy = (j + 0.5) / ny - 0.5
+            for i in range(nx):
+                q = steam[k, j, i]
+                if q != 0.0:
+                    dx = (i + 0.5) / nx - 0.5
+                    m += q
+                    r += q * np.sqrt(dx * dx + dy * dy)
+    if m <= 0.0:
+        return 0.0
+    return r / m
+
+
+UNIFORM_STEAM_RADIUS = (np.sqrt(2.0) + np.arcsinh(1.0)) / 6.0
 
 
 @jit
