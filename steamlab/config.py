@@ -95,6 +95,7 @@ class Config:
     run: RunConfig = field(default_factory=RunConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     seed: int = 0
+    study: Optional[str] = None  # set by a study's experiment file; steamlab-collect writes its report
 
 
 def store() -> None:

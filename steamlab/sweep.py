@@ -278,13 +278,37 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, xr.Dataset]:
     jobs = [_read_job(sweep_dir, p) for p in paths]
     ds = sweep_dataset(jobs, sweep_dir)
     table = summary_frame(jobs)
+    if ds.sizes.get("run", 0) and "circulation_index" in ds:
+        from .studies import onset_steps
+
+        ds = ds.assign_coords(onset_step=onset_steps(ds))
+        onset = dict(zip(ds["run"].values, ds["onset_step"].values))
+        table["onset_step"] = [onset.get(j, np.nan) for j in table["job"]]
     _write_atomic(sweep_dir / SUMMARY, lambda p: table.to_csv(p, index=False))
     nc = sweep_dir / SWEEP_NC
     if ds.sizes.get("run", 0):
         _write_atomic(nc, lambda p: ds.to_netcdf(p, engine="netcdf4", format="NETCDF4"))
     elif nc.exists():
         nc.unlink()  # a stale one from an earlier collection
+    study = _study_name(jobs)
+    if study and ds.sizes.get("run", 0):
+        from .studies import CLAIMS, report
+
+        if study in CLAIMS:
+            text = report(study, ds)
+            _write_atomic(sweep_dir / "report.md", lambda p: Path(p).write_text(text))
     return table, ds
+
+
+def _study_name(jobs: list[Job]) -> str | None:
+    """The ``study`` key of the jobs' composed config (.hydra/config.yaml), if any."""
+    import yaml
+
+    for j in jobs:
+        f = j.path / ".hydra" / "config.yaml"
+        if f.exists():
+            return (yaml.safe_load(f.read_text()) or {}).get("study")
+    return None
 
 
 def main(argv=None) -> int:
@@ -307,6 +331,8 @@ def main(argv=None) -> int:
         print(f"  job {row['job']}: {row['status']}: {row['error']}")
     out = Path(a.sweep_dir)
     print(f"  wrote {out / SUMMARY}")
+    if (out / "report.md").exists():
+        print(f"  wrote {out / 'report.md'}")
     if ds.sizes.get("run", 0):
         print(f"  wrote {out / SWEEP_NC} ({ds.sizes['run']} runs, up to {ds.sizes.get('step', 0)} steps)")
     else:
