@@ -6,6 +6,7 @@ MODULES = (
     "steamlab.diffusion.explicit",
     "steamlab.diffusion.none",
     "steamlab.pressure.iccg",
+    "steamlab.pressure.fft",
     "steamlab.noise.perlin",
     "steamlab.noise.none",
     "steamlab.drag.exponential",

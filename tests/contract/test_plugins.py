@@ -84,7 +84,9 @@ def test_diffusion_constants_stay_and_mass_is_kept(name):
 def test_projection_is_divergence_free(name, rho):
     from steamlab.kernels.mac import divergence_max
 
-    cfg = dict(default_cfg("pressure", name), tol=1e-9)
+    cfg = default_cfg("pressure", name)
+    if "tol" in cfg:  # iterative solvers; an exact one has no tolerance
+        cfg["tol"] = 1e-9
     ps = build("pressure", cfg, grid=GRID, dt=0.1)
     u, v, w = random_velocity(np.random.default_rng(3), GRID)
     p = np.zeros(GRID.shape)
