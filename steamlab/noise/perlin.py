@@ -151,6 +151,7 @@ class Perlin:
         self.params = params
         self.seed = int(seed)
         self.offsets = seed_offsets(self.seed)
+        self.time_dependent = params.speed != 0.0  # the emitter re-samples only then
 
     def sample(self, x, y, t, out) -> None:
         """Write n in [0, 1] at the positions (x, y) (2-D arrays, grid length units) at time t into out."""
