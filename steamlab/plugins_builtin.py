@@ -3,6 +3,8 @@ import importlib
 
 MODULES = (
     "steamlab.advection.semi_lagrangian",
+    "steamlab.advection.maccormack",
+    "steamlab.advection.bfecc",
     "steamlab.diffusion.explicit",
     "steamlab.diffusion.none",
     "steamlab.pressure.iccg",

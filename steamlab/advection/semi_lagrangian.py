@@ -12,74 +12,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from ..kernels.cubic import sample_monotone_cubic
-from ..kernels.interp import sample_linear, sample_velocity
-from ..kernels.jit import jit
+from ..kernels.backtrace import OFF_C as _OFF_C
+from ..kernels.backtrace import OFF_U as _OFF_U
+from ..kernels.backtrace import OFF_V as _OFF_V
+from ..kernels.backtrace import OFF_W as _OFF_W
+from ..kernels.backtrace import advect_cubic as _advect_cubic
+from ..kernels.backtrace import advect_linear as _advect_linear
 from ..registry import register
 
 INTERPOLATIONS = ("linear", "monotone_cubic")
 BACKTRACES = ("euler", "rk2")
-
-# Sample offsets (in cells) of the cell centres and of the u, v, w faces.
-_OFF_C = (0.5, 0.5, 0.5)
-_OFF_U = (0.0, 0.5, 0.5)
-_OFF_V = (0.5, 0.0, 0.5)
-_OFF_W = (0.5, 0.5, 0.0)
-
 
 @dataclass
 class SemiLagrangianParams:
     name: str = "semi_lagrangian"
     interpolation: str = "linear"
     backtrace: str = "rk2"
-
-
-@jit(inline="always")
-def _clip(x, hi):
-    if x < 0.0:
-        return 0.0
-    if x > hi:
-        return hi
-    return x
-
-
-@jit
-def _departure(u, v, w, x, y, z, s, lx, ly, lz, rk2):
-    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box."""
-    vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0)
-    if rk2:
-        vx, vy, vz = sample_velocity(u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0)
-    return _clip(x - s * vx, lx), _clip(y - s * vy, ly), _clip(z - s * vz, lz)
-
-
-# Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
-@jit(parallel=True)
-def _advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
-    """out[k, j, i] = q (trilinear) at the departure point of sample (i + ox, j + oy, k + oz).
-
-    Positions in cells: ``s`` = dt / h turns a velocity into a displacement in cells;
-    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag.
-    """
-    nk, nj, ni = out.shape
-    for k in numba.prange(nk):
-        for j in range(nj):
-            for i in range(ni):
-                xd, yd, zd = _departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
-                out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
-
-
-@jit(parallel=True)
-def _advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
-    """As :func:`_advect_linear`, with the limited tricubic interpolation."""
-    nk, nj, ni = out.shape
-    for k in numba.prange(nk):
-        for j in range(nj):
-            for i in range(ni):
-                xd, yd, zd = _departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
-                out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0)
 
 
 def _check(name: str, a: np.ndarray, shape: tuple[int, int, int], *inputs: np.ndarray) -> None:

@@ -1,0 +1,60 @@
+"""Shared machinery of the error-correcting semi-Lagrangian schemes (MacCormack, BFECC).
+
+Both combine forward and backward linear semi-Lagrangian steps (kernels/backtrace) and
+then limit the result to the extrema of the 8 samples around each departure point, so
+they create no new extrema.  Scratch arrays are allocated once per field shape.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, limit_to_departure
+from .semi_lagrangian import BACKTRACES, _check
+
+
+class CorrectedScheme:
+    """Base: ``_step(q, off, u, v, w, s, box, out)`` is the scheme; this class does checks and buffers."""
+
+    revert = 1
+
+    def __init__(self, params, grid=None, **context) -> None:
+        if params.backtrace not in BACKTRACES:
+            raise ValueError(f"advection.backtrace={params.backtrace!r} is not supported; "
+                             f"allowed: {', '.join(BACKTRACES)}")
+        self.params = params
+        self._rk2 = int(params.backtrace == "rk2")
+        self._scratch: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        if grid is not None:
+            for shp in (grid.shape, grid.shape_u, grid.shape_v, grid.shape_w):
+                self._buffers(shp)
+
+    def _buffers(self, shape):
+        if shape not in self._scratch:
+            self._scratch[shape] = (np.zeros(shape), np.zeros(shape))
+        return self._scratch[shape]
+
+    def _sl(self, q, off, u, v, w, s, box, out):
+        advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2, out)
+
+    def _limit(self, q, off, u, v, w, s, box, candidate, fallback, out):
+        limit_to_departure(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2,
+                           candidate, fallback, self.revert, out)
+
+    def _run(self, grid, q, off, u, v, w, dt, out):
+        box = (float(grid.nx), float(grid.ny), float(grid.nz))
+        self._step(q, off, u, v, w, float(dt) / grid.h, box, out)
+
+    def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
+        """out = cell-centred q carried by the face velocity (u, v, w) over dt."""
+        _check("q", q, grid.shape)
+        _check("out", out, grid.shape, q, u, v, w)
+        self._run(grid, q, OFF_C, u, v, w, dt, out)
+
+    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
+        """Self-advection of the MAC velocity: each component by the velocity at the start of the step."""
+        _check("out_u", out_u, grid.shape_u, u, v, w)
+        _check("out_v", out_v, grid.shape_v, u, v, w)
+        _check("out_w", out_w, grid.shape_w, u, v, w)
+        self._run(grid, u, OFF_U, u, v, w, dt, out_u)
+        self._run(grid, v, OFF_V, u, v, w, dt, out_v)
+        self._run(grid, w, OFF_W, u, v, w, dt, out_w)

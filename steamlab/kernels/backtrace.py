@@ -1,0 +1,99 @@
+"""Semi-Lagrangian back-tracing kernels shared by the advection plugins.
+
+Positions are in cells (physical position / h) so that dt = 0 or zero velocity lands
+exactly on the samples.  A sample at index (i, j, k) of a field with offsets
+(ox, oy, oz) sits at (i + ox, j + oy, k + oz); departure points are clipped to the
+domain box [0, nx] x [0, ny] x [0, nz].
+"""
+from __future__ import annotations
+
+import numba
+
+from .cubic import sample_monotone_cubic
+from .interp import clamp_index, sample_linear, sample_velocity
+from .jit import jit
+
+# Sample offsets (in cells) of the cell centres and of the u, v, w faces.
+OFF_C = (0.5, 0.5, 0.5)
+OFF_U = (0.0, 0.5, 0.5)
+OFF_V = (0.5, 0.0, 0.5)
+OFF_W = (0.5, 0.5, 0.0)
+
+
+@jit(inline="always")
+def clip(x, hi):
+    if x < 0.0:
+        return 0.0
+    if x > hi:
+        return hi
+    return x
+
+
+@jit
+def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2):
+    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box."""
+    vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0)
+    if rk2:
+        vx, vy, vz = sample_velocity(u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0)
+    return clip(x - s * vx, lx), clip(y - s * vy, ly), clip(z - s * vz, lz)
+
+
+# Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
+@jit(parallel=True)
+def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+    """out[k, j, i] = q (trilinear) at the departure point of sample (i + ox, j + oy, k + oz).
+
+    Positions in cells: ``s`` = dt / h turns a velocity into a displacement in cells;
+    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag.
+    """
+    nk, nj, ni = out.shape
+    for k in numba.prange(nk):
+        for j in range(nj):
+            for i in range(ni):
+                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
+                out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
+
+
+@jit(parallel=True)
+def advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+    """As :func:`advect_linear`, with the limited tricubic interpolation."""
+    nk, nj, ni = out.shape
+    for k in numba.prange(nk):
+        for j in range(nj):
+            for i in range(ni):
+                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
+                out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0)
+
+
+@jit(parallel=True)
+def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out):
+    """Keep ``candidate`` within the extrema of the 8 samples of ``q`` around each departure point.
+
+    Where it leaves that range, ``revert`` = 1 takes ``fallback`` (Selle et al. 2008's
+    return to first-order semi-Lagrangian), ``revert`` = 0 clamps it to the range.
+    """
+    nk, nj, ni = out.shape
+    nz, ny, nx = q.shape
+    for k in numba.prange(nk):
+        for j in range(nj):
+            for i in range(ni):
+                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
+                i0, _tx = clamp_index(xd - ox, nx)
+                j0, _ty = clamp_index(yd - oy, ny)
+                k0, _tz = clamp_index(zd - oz, nz)
+                i1 = i0 + 1 if nx > 1 else i0
+                j1 = j0 + 1 if ny > 1 else j0
+                k1 = k0 + 1 if nz > 1 else k0
+                lo = q[k0, j0, i0]
+                hi = lo
+                for kk in (k0, k1):
+                    for jj in (j0, j1):
+                        for ii in (i0, i1):
+                            a = q[kk, jj, ii]
+                            lo = min(lo, a)
+                            hi = max(hi, a)
+                c = candidate[k, j, i]
+                if c < lo or c > hi:
+                    out[k, j, i] = fallback[k, j, i] if revert else min(max(c, lo), hi)
+                else:
+                    out[k, j, i] = c
