@@ -7,6 +7,7 @@ MODULES = (
     "steamlab.advection.bfecc",
     "steamlab.diffusion.explicit",
     "steamlab.diffusion.none",
+    "steamlab.diffusion.implicit",
     "steamlab.pressure.iccg",
     "steamlab.pressure.fft",
     "steamlab.noise.perlin",

@@ -76,7 +76,8 @@ def test_diffusion_constants_stay_and_mass_is_kept(name):
     d.diffuse(GRID, q, 0.1, 0.0, out)
     assert np.array_equal(out, q)
     d.diffuse(GRID, q, 0.05 * (1 + q), 0.1, out)
-    assert abs(out.sum() - q.sum()) <= 1e-12 * q.sum()
+    tol = max(1e-12, 10 * getattr(d.params, "tol", 0.0))  # an iterative solve conserves to its tolerance
+    assert abs(out.sum() - q.sum()) <= tol * q.sum()
 
 
 @pytest.mark.parametrize("name", plugins("pressure"))
