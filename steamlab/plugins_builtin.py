@@ -5,6 +5,7 @@ MODULES = (
     "steamlab.advection.semi_lagrangian",
     "steamlab.advection.maccormack",
     "steamlab.advection.bfecc",
+    "steamlab.advection.muscl",
     "steamlab.diffusion.explicit",
     "steamlab.diffusion.none",
     "steamlab.diffusion.implicit",

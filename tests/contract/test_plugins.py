@@ -54,7 +54,10 @@ def test_advection_dt0_zero_velocity_and_constants(name):
     z = [np.zeros_like(a) for a in (u, v, w)]
     adv.advect_scalar(GRID, q, *z, 0.7, out)
     assert np.array_equal(out, q)
-    c = np.full(GRID.shape, 3.25)
+    c = np.full(GRID.shape, 3.25)  # in the projected (divergence-free) flow a scheme is given
+    from steamlab.pressure.fft import FftParams, FftSolver
+
+    FftSolver(FftParams(), grid=GRID).project(GRID, u, v, w, 0.1, 1.0, np.zeros(GRID.shape))
     adv.advect_scalar(GRID, c, u, v, w, 0.7, out)
     np.testing.assert_allclose(out, 3.25, rtol=0, atol=1e-13)
     outs = [np.empty_like(a) for a in (u, v, w)]

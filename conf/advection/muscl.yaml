@@ -1,0 +1,7 @@
+# Conservative finite volumes (MUSCL, van Leer limiter, SSP-RK2) for the scalars, sub-stepped to cfl
+defaults:
+  - /schema/advection/muscl@_here_
+  - _self_
+name: muscl
+cfl: 0.5
+max_substeps: 64

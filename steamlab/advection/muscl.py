@@ -1,0 +1,166 @@
+"""``advection=muscl``: mass-conserving flux-form finite volumes for the scalars.
+
+Cell-centred q is updated by the net flux through its faces, F = u_f q_f, with q_f
+the upwind value of a MUSCL reconstruction limited by van Leer's limiter (no new
+extrema in 1-D, TVD), integrated by SSP-RK2 (Heun).  Wall faces carry no flux; at the
+open top the outflow takes the top cell's value and inflow brings the same value
+(zero gradient, as the semi-Lagrangian clip does).  Sum(q) h^3 therefore changes only
+by what crosses the top.  Stability needs a CFL number (sum over axes of |u| dt / h)
+of at most ``cfl``; a larger step is split into n = ceil(CFL / cfl) equal sub-steps
+(the rule), at most ``max_substeps``, else the step is refused with a message.
+The velocity's self-advection is not conservative by nature of the MAC staggering;
+this plugin hands it to linear semi-Lagrangian.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import prange
+
+from ..kernels.backtrace import OFF_U, OFF_V, OFF_W, advect_linear
+from ..kernels.jit import jit
+from ..registry import register
+from .semi_lagrangian import _check
+
+
+@dataclass
+class MusclParams:
+    name: str = "muscl"
+    cfl: float = 0.5  # sub-step CFL bound (sum over axes of |u| dt / h)
+    max_substeps: int = 64
+
+
+@jit(inline="always")
+def _vl(a, b):
+    """van Leer's limited slope from the two one-sided differences."""
+    if a * b <= 0.0:
+        return 0.0
+    return 2.0 * a * b / (a + b)
+
+
+@jit(inline="always")
+def _face(qm2, qm1, q0, q1, vel):
+    """Upwind MUSCL value at the face between qm1 and q0 for the face velocity vel."""
+    if vel > 0.0:
+        return qm1 + 0.5 * _vl(qm1 - qm2, q0 - qm1)
+    return q0 - 0.5 * _vl(q0 - qm1, q1 - q0)
+
+
+@jit(parallel=True)
+def _rhs(q, u, v, w, inv_h, out):
+    """out = -div(u q) per cell (1/time units of q), upwind-MUSCL fluxes, walls closed, top zero-gradient."""
+    nz, ny, nx = q.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                net = 0.0
+                for side in range(2):  # x faces i (side 0) and i + 1 (side 1)
+                    f = i + side
+                    vel = u[k, j, f]
+                    if vel != 0.0 and 0 < f < nx:
+                        qf = _face(q[k, j, max(f - 2, 0)], q[k, j, f - 1], q[k, j, f], q[k, j, min(f + 1, nx - 1)], vel)
+                        net += (vel * qf) * (1.0 if side == 1 else -1.0)
+                for side in range(2):
+                    f = j + side
+                    vel = v[k, f, i]
+                    if vel != 0.0 and 0 < f < ny:
+                        qf = _face(q[k, max(f - 2, 0), i], q[k, f - 1, i], q[k, f, i], q[k, min(f + 1, ny - 1), i], vel)
+                        net += (vel * qf) * (1.0 if side == 1 else -1.0)
+                for side in range(2):
+                    f = k + side
+                    vel = w[f, j, i]
+                    if vel == 0.0 or f == 0:
+                        continue
+                    if f == nz:  # the open top: the top cell's value both ways
+                        qf = q[nz - 1, j, i]
+                    else:
+                        qf = _face(q[max(f - 2, 0), j, i], q[f - 1, j, i], q[f, j, i], q[min(f + 1, nz - 1), j, i], vel)
+                    net += (vel * qf) * (1.0 if side == 1 else -1.0)
+                out[k, j, i] = -net * inv_h
+
+
+@jit(parallel=True)
+def _combine(a, x, b, y, c, z, out):
+    """out = a x + b y + c z."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                out[k, j, i] = a * x[k, j, i] + b * y[k, j, i] + c * z[k, j, i]
+
+
+@jit
+def _cfl(u, v, w, dt_over_h):
+    """max over cells of (|u| + |v| + |w|) dt / h, the face speeds taken at their larger side."""
+    nz, ny, nx = u.shape[0], u.shape[1], u.shape[2] - 1
+    m = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                s = (max(abs(u[k, j, i]), abs(u[k, j, i + 1])) + max(abs(v[k, j, i]), abs(v[k, j + 1, i]))
+                     + max(abs(w[k, j, i]), abs(w[k + 1, j, i])))
+                m = max(m, s)
+    return m * dt_over_h
+
+
+@register("advection", "muscl", MusclParams)
+class Muscl:
+    """Conservative MUSCL / van Leer finite volumes with SSP-RK2 for scalars; sub-stepped to ``cfl``."""
+
+    def __init__(self, params: MusclParams, grid=None, **context) -> None:
+        if not 0.0 < params.cfl <= 1.0:
+            raise ValueError(f"advection.cfl={params.cfl!r} is not allowed: a sub-step CFL bound in (0, 1]")
+        if params.max_substeps < 1:
+            raise ValueError(f"advection.max_substeps must be >= 1, got {params.max_substeps!r}")
+        self.params = params
+        self._shape = None
+        if grid is not None:
+            self._alloc(grid.shape)
+
+    def _alloc(self, shape) -> None:
+        self._shape = shape
+        self.k1, self.q1, self.cur = (np.zeros(shape) for _ in range(3))
+
+    def substeps(self, grid, u, v, w, dt) -> int:
+        """n = ceil(CFL / cfl) sub-steps (at least 1); refuses more than max_substeps."""
+        c = _cfl(u, v, w, dt / grid.h)
+        if not math.isfinite(c):
+            raise ValueError("advection=muscl: the velocity is not finite")
+        n = max(1, math.ceil(c / self.params.cfl - 1e-12))
+        if n > self.params.max_substeps:
+            raise ValueError(f"advection=muscl: CFL {c:.3g} at dt={dt} needs {n} sub-steps of CFL "
+                             f"<= {self.params.cfl}, more than advection.max_substeps={self.params.max_substeps}; "
+                             "lower run.dt or raise advection.max_substeps")
+        return n
+
+    def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
+        """out = q after dt of dq/dt + div(u q) = 0 (conservative, sub-stepped)."""
+        _check("q", q, grid.shape)
+        _check("out", out, grid.shape, q, u, v, w)
+        if self._shape != grid.shape:
+            self._alloc(grid.shape)
+        if dt == 0.0:
+            out[...] = q
+            return
+        n = self.substeps(grid, u, v, w, dt)
+        h = dt / n
+        inv_h = 1.0 / grid.h
+        self.cur[...] = q
+        for _ in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
+            _rhs(self.cur, u, v, w, inv_h, self.k1)
+            _combine(1.0, self.cur, h, self.k1, 0.0, self.k1, self.q1)
+            _rhs(self.q1, u, v, w, inv_h, self.k1)
+            _combine(0.5, self.cur, 0.5, self.q1, 0.5 * h, self.k1, self.cur)
+        out[...] = self.cur
+
+    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
+        """Linear semi-Lagrangian (RK2 back-trace) for the staggered velocity."""
+        _check("out_u", out_u, grid.shape_u, u, v, w)
+        _check("out_v", out_v, grid.shape_v, u, v, w)
+        _check("out_w", out_w, grid.shape_w, u, v, w)
+        s = float(dt) / grid.h
+        box = (float(grid.nx), float(grid.ny), float(grid.nz))
+        for q, off, out in ((u, OFF_U, out_u), (v, OFF_V, out_v), (w, OFF_W, out_w)):
+            advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], 1, out)
