@@ -11,6 +11,7 @@ MODULES = (
     "steamlab.diffusion.implicit",
     "steamlab.pressure.iccg",
     "steamlab.pressure.fft",
+    "steamlab.pressure.mic0",
     "steamlab.noise.perlin",
     "steamlab.noise.none",
     "steamlab.noise.fbm",

@@ -394,7 +394,7 @@ def apply_poisson_matrix(x, out):
 class _Workspace:
     """Every array the solver needs for one grid: rhs, CG vectors, IC(0) diagonal, partial sums."""
 
-    def __init__(self, grid: MacGrid):
+    def __init__(self, grid: MacGrid, factor=None):
         self.grid = grid
         shape = grid.shape
         self.b = np.zeros(shape)
@@ -405,7 +405,7 @@ class _Workspace:
         self.x = np.zeros(shape)  # float64 pressure, used when the caller's p is not float64
         self.inv_e = np.zeros(shape)
         self.partial = np.zeros(grid.nz)
-        ic0_factor(self.inv_e)
+        (factor or ic0_factor)(self.inv_e)
 
     def solve(self, p, bb: float, tol: float, max_iter: int, warm: bool) -> tuple[int, float]:
         x = p if p.dtype == np.float64 and p.flags.c_contiguous else self.x
@@ -466,11 +466,15 @@ class IccgSolver:
     def __init__(self, params: IccgParams, grid: MacGrid | None = None, **context):
         _check_solver_params(params.tol, params.max_iter)
         self.params = params
-        self._ws = _Workspace(grid) if grid is not None else None
+        self._ws = self._make_workspace(grid) if grid is not None else None
+
+    def _make_workspace(self, grid: MacGrid) -> _Workspace:
+        """The workspace with this solver's preconditioner (IC(0) here; subclasses change the factor)."""
+        return _Workspace(grid)
 
     def _workspace(self, grid: MacGrid) -> _Workspace:
         if self._ws is None or self._ws.grid != grid:
-            self._ws = _Workspace(grid)
+            self._ws = self._make_workspace(grid)
         return self._ws
 
     def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:

@@ -1,0 +1,65 @@
+"""``pressure=mic0``: modified incomplete Cholesky (MIC(0)) preconditioned CG (Bridson 2008).
+
+The same CG as ``pressure=iccg``; only the preconditioner's diagonal differs.  MIC(0)
+adds back tau times the fill-in that IC(0) drops, so the factor keeps the row sums of A
+(tau = 1), which removes most of IC(0)'s growth of iterations with the grid.  In the
+LDL^T form used here, with unit off-diagonals,
+
+    E_c = d_c - sum over lower neighbours l of (1 + tau m_l) / E_l,
+
+m_l the number of l's other upper neighbours (+x, +y, +z) inside the grid; where E_c
+falls below sigma d_c (sigma = 0.25) it is reset to d_c, a safeguard against a
+near-singular factor.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..kernels.jit import jit
+from ..registry import register
+from .iccg import IccgSolver, _Workspace
+
+
+@dataclass
+class Mic0Params:
+    """``tol``: relative residual; ``max_iter``: CG cap; ``tau``: MIC blend (0: IC(0), 1: full MIC)."""
+
+    name: str = "mic0"
+    tol: float = 1e-6
+    max_iter: int = 1000
+    warm_start: bool = True
+    tau: float = 0.97
+
+
+@jit
+def mic0_factor(inv_e, tau, sigma):
+    """Fill ``inv_e`` with 1 / E, the MIC(0) diagonal of A."""
+    nz, ny, nx = inv_e.shape
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                d = 1.0 + (i > 0) + (i < nx - 1) + (j > 0) + (j < ny - 1) + (k > 0)  # +1: above or the ghost
+                e = d
+                if i > 0:
+                    e -= (1.0 + tau * ((j < ny - 1) + (k < nz - 1))) * inv_e[k, j, i - 1]
+                if j > 0:
+                    e -= (1.0 + tau * ((i < nx - 1) + (k < nz - 1))) * inv_e[k, j - 1, i]
+                if k > 0:
+                    e -= (1.0 + tau * ((i < nx - 1) + (j < ny - 1))) * inv_e[k - 1, j, i]
+                if e < sigma * d:
+                    e = d
+                inv_e[k, j, i] = 1.0 / e
+
+
+@register("pressure", "mic0", Mic0Params)
+class Mic0Solver(IccgSolver):
+    """MIC(0)-preconditioned CG for the pressure projection (otherwise as pressure=iccg)."""
+
+    def __init__(self, params: Mic0Params, grid=None, **context):
+        if not 0.0 <= params.tau <= 1.0:
+            raise ValueError(f"pressure.tau={params.tau!r} is not allowed: a blend in [0, 1] (0 is IC(0))")
+        super().__init__(params, grid=grid, **context)
+
+    def _make_workspace(self, grid) -> _Workspace:
+        tau = self.params.tau
+        return _Workspace(grid, factor=lambda inv_e: mic0_factor(inv_e, tau, 0.25))
