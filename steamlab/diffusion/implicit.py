@@ -18,7 +18,7 @@ import numpy as np
 from numba import prange
 
 from ..kernels.jit import jit
-from ..kernels.mac import dot
+from ..kernels.mac import cg_direction, cg_update, dot
 from ..registry import register
 from ..types import SolveStats
 
@@ -71,32 +71,12 @@ def _apply(x, c, s, out, diag):
 
 
 @jit(parallel=True)
-def _axpy(a, x, y):
-    """y += a x."""
-    nz, ny, nx = x.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(nx):
-                y[k, j, i] += a * x[k, j, i]
-
-
-@jit(parallel=True)
 def _precondition(r, diag, z):
     nz, ny, nx = r.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
                 z[k, j, i] = r[k, j, i] / diag[k, j, i]
-
-
-@jit(parallel=True)
-def _xpby(x, b, p):
-    """p = x + b p."""
-    nz, ny, nx = x.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(nx):
-                p[k, j, i] = x[k, j, i] + b * p[k, j, i]
 
 
 @register("diffusion", "implicit", ImplicitParams)
@@ -158,12 +138,11 @@ class Implicit:
         while res > self.params.tol and it < self.params.max_iter:
             _apply(self.p, c, th * s, self.ap, self.diag)
             alpha = rz / dot(self.p, self.ap, self.partial)
-            _axpy(alpha, self.p, out)
-            _axpy(-alpha, self.ap, self.r)
+            rr = cg_update(out, self.r, self.p, self.ap, alpha, self.partial)
             _precondition(self.r, self.diag, self.z)
             rz_new = dot(self.r, self.z, self.partial)
-            _xpby(self.z, rz_new / rz, self.p)
+            cg_direction(self.p, self.z, rz_new / rz)
             rz = rz_new
-            res = math.sqrt(dot(self.r, self.r, self.partial)) / bnorm
+            res = math.sqrt(rr) / bnorm
             it += 1
         return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)

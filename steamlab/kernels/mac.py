@@ -164,3 +164,28 @@ def dot(a, b, partial):
 def norm2(a, partial):
     """Euclidean norm sqrt(sum(a**2)) of an (nz, ny, nx) array, deterministic."""
     return np.sqrt(dot(a, a, partial))
+
+
+@jit(parallel=True)
+def cg_update(x, r, s, q, alpha, partial):
+    """CG update ``x += alpha s``, ``r -= alpha q``; returns ||r||^2, deterministic."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                x[k, j, i] += alpha * s[k, j, i]
+                r[k, j, i] -= alpha * q[k, j, i]
+            acc += row_dot(r, r, k, j)
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def cg_direction(s, z, beta):
+    """CG search direction ``s = z + beta s``."""
+    nz, ny, nx = s.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                s[k, j, i] = z[k, j, i] + beta * s[k, j, i]

@@ -29,7 +29,8 @@ from numba import prange
 
 from steamlab.grid import MacGrid
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import enforce_walls, row_dot, scaled_divergence, subtract_gradient, sum_partials
+from steamlab.kernels.mac import (cg_direction, cg_update, enforce_walls, row_dot, scaled_divergence,
+                                  subtract_gradient, sum_partials)
 from steamlab.registry import register
 from steamlab.types import SolveStats
 
@@ -117,31 +118,6 @@ def residual(b, x, r, partial):
             acc += row_dot(r, r, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
-
-
-@jit(parallel=True)
-def _step_x_r(x, r, s, q, alpha, partial):
-    """``x += alpha s``, ``r -= alpha q``; returns ||r||^2, deterministic."""
-    nz, ny, nx = x.shape
-    for k in prange(nz):
-        acc = 0.0
-        for j in range(ny):
-            for i in range(nx):
-                x[k, j, i] += alpha * s[k, j, i]
-                r[k, j, i] -= alpha * q[k, j, i]
-            acc += row_dot(r, r, k, j)
-        partial[k] = acc
-    return sum_partials(partial, nz)
-
-
-@jit(parallel=True)
-def _step_s(s, z, beta):
-    """``s = z + beta s`` (new search direction)."""
-    nz, ny, nx = s.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(nx):
-                s[k, j, i] = z[k, j, i] + beta * s[k, j, i]
 
 
 @jit(parallel=True)
@@ -370,12 +346,12 @@ def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
             if not (sq > 0.0):
                 break
             alpha = rz / sq
-            rr = _step_x_r(x, r, s, q, alpha, partial)
+            rr = cg_update(x, r, s, q, alpha, partial)
             it += 1
             if not (rr > target):
                 break
             rz_new = ic0_apply(inv_e, r, z)
-            _step_s(s, z, rz_new / rz)
+            cg_direction(s, z, rz_new / rz)
             rz = rz_new
         rr = residual(b, x, r, partial)
         if rr != rr:
