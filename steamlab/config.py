@@ -19,7 +19,8 @@ from omegaconf import MISSING
 class GridConfig:
     shape: List[int] = field(default_factory=lambda: [32, 32, 32])  # [nx, ny, nz]
     h: float = 1.0  # cell size (grid units: the thesis is dimensionless)
-    sides: str = "wall"
+    sides: str = "wall"  # wall | periodic | open (steamlab.grid)
+    top: str = "open"  # open | wall
 
 
 @dataclass

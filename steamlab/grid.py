@@ -8,8 +8,18 @@ normal to their axis and are one longer on it: ``u`` (nz, ny, nx + 1) at
 The domain is [0, nx h] x [0, ny h] x [0, nz h], z up.
 
 Boundaries (MODEL.md section 5): the bottom (z = 0) is a wall carrying the water
-surface (the emitter is the bottom cell layer); the top (z = nz h) is open
-(pressure 0, air and droplets leave); the sides are walls.
+surface (the emitter is the bottom cell layer).  The top (z = nz h) is ``open`` by
+default (pressure 0 in the ghost cell above, air and droplets leave) or a ``wall``.
+The four sides share one kind (``grid.sides``):
+
+- ``wall``: zero normal velocity, zero-flux scalars, Neumann pressure (the default);
+- ``periodic``: x = 0 is x = Lx (and y likewise); the last face of ``u`` (``v``) is a
+  copy of the first, cell -1 is cell n - 1;
+- ``open``: pressure 0 in the ghost cell outside, the normal face velocity is set by
+  the projection, scalars have zero gradient across it and droplets leave through it.
+
+Kernels take the integer codes of :attr:`MacGrid.codes`: (side x, side y, top), each
+one of ``WALL``, ``PERIODIC``, ``OPEN``.
 """
 from __future__ import annotations
 
@@ -17,7 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SIDE_KINDS = ("wall",)
+SIDE_KINDS = ("wall", "periodic", "open")
+TOP_KINDS = ("open", "wall")
+WALL, PERIODIC, OPEN = 0, 1, 2
+_CODE = {"wall": WALL, "periodic": PERIODIC, "open": OPEN}
 
 
 @dataclass(frozen=True)
@@ -27,6 +40,7 @@ class MacGrid:
     nz: int
     h: float = 1.0
     sides: str = "wall"
+    top: str = "open"
 
     def __post_init__(self) -> None:
         for name in ("nx", "ny", "nz"):
@@ -39,14 +53,26 @@ class MacGrid:
             raise ValueError(f"grid.h must be a positive finite cell size, got {self.h!r}")
         if self.sides not in SIDE_KINDS:
             raise ValueError(f"grid.sides={self.sides!r} is not supported; allowed: {', '.join(SIDE_KINDS)}")
+        if self.top not in TOP_KINDS:
+            raise ValueError(f"grid.top={self.top!r} is not supported; allowed: {', '.join(TOP_KINDS)}")
 
     @classmethod
-    def from_shape(cls, shape, h: float = 1.0, sides: str = "wall") -> "MacGrid":
+    def from_shape(cls, shape, h: float = 1.0, sides: str = "wall", top: str = "open") -> "MacGrid":
         """From the config's ``grid.shape = [nx, ny, nz]``."""
         if len(shape) != 3:
             raise ValueError(f"grid.shape must be [nx, ny, nz], got {list(shape)!r}")
         nx, ny, nz = (int(s) for s in shape)
-        return cls(nx, ny, nz, float(h), sides)
+        return cls(nx, ny, nz, float(h), sides, top)
+
+    @property
+    def codes(self) -> tuple[int, int, int]:
+        """Boundary codes (side x, side y, top) for the kernels: WALL, PERIODIC or OPEN."""
+        return (_CODE[self.sides], _CODE[self.sides], _CODE[self.top])
+
+    @property
+    def closed(self) -> bool:
+        """True when no boundary holds the pressure (no open side or top): p is defined up to a constant."""
+        return self.sides != "open" and self.top != "open"
 
     @property
     def shape(self) -> tuple[int, int, int]:

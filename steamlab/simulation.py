@@ -54,7 +54,7 @@ def build_run(cfg: DictConfig) -> Run:
     """Validate ``cfg`` and build grid, state and plugins; raises on bad input, writes nothing."""
     validate(cfg)
     g = cfg.grid
-    grid = MacGrid.from_shape(g.shape, g.h, g.sides)
+    grid = MacGrid.from_shape(g.shape, g.h, g.sides, g.top)
     dt = float(cfg.run.dt)
     sc = cfg.scene
     capacity = int(sc.max_particles) if sc.terms.particles else 0
@@ -66,9 +66,22 @@ def build_run(cfg: DictConfig) -> Run:
     noise = build("noise", cfg.noise, seed=int(cfg.seed), **ctx)
     drag = build("drag", cfg.drag, C_D=float(sc.C_D), beta=float(sc.beta), **ctx)
     render = build("render", cfg.render, **ctx)
+    for kind, plugin in (("advection", advection), ("diffusion", diffusion), ("pressure", pressure)):
+        check_boundaries(kind, cfg[kind].name, plugin, grid)
     stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
                       noise=noise, drag=drag, seed=int(cfg.seed))
     return Run(cfg, grid, state, stepper, render)
+
+
+def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
+    """Refuse a plugin that does not handle the grid's boundary kinds (class attributes
+    ``SIDES`` and ``TOPS``; a plugin without them handles side walls and an open top)."""
+    sides = getattr(plugin, "SIDES", ("wall",))
+    tops = getattr(plugin, "TOPS", ("open",))
+    if grid.sides not in sides:
+        raise ValueError(f"{kind}={name} does not support grid.sides={grid.sides}; it supports: {', '.join(sides)}")
+    if grid.top not in tops:
+        raise ValueError(f"{kind}={name} does not support grid.top={grid.top}; it supports: {', '.join(tops)}")
 
 
 def _cause(name: str, values: dict, cfg) -> str:

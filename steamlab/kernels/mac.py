@@ -1,8 +1,15 @@
 """Numba kernels on MAC (staggered) arrays: divergence, wall faces, pressure gradient.
 
 Layout as in :mod:`steamlab.grid`: cell arrays (nz, ny, nx), ``u`` (nz, ny, nx + 1),
-``v`` (nz, ny + 1, nx), ``w`` (nz + 1, ny, nx).  The sides and the bottom are walls
-(zero normal velocity); the top face ``w[nz]`` is open and is never zeroed.
+``v`` (nz, ny + 1, nx), ``w`` (nz + 1, ny, nx).  The bottom is a wall.  Kernels named
+``*_bc`` take the boundary codes ``bx, by, bt`` of :attr:`steamlab.grid.MacGrid.codes`
+(sides in x, in y, top: WALL 0, PERIODIC 1, OPEN 2); the older ones without codes
+assume side walls and an open top.
+
+The pressure operator used by every solver is A = -h^2 lap_h, symmetric positive
+(semi-)definite: each cell couples with -1 to each neighbouring cell (across a periodic
+side, to the cell on the far side); its diagonal counts those neighbours, plus 1 for
+each open side or open top whose ghost cell holds p = 0; a wall adds nothing.
 
 Reductions (sums, maxima) are deterministic for any numba thread count: every
 k-slab is reduced serially into ``partial[k]`` inside a ``prange`` over k, then the
@@ -189,3 +196,180 @@ def cg_direction(s, z, beta):
         for j in range(ny):
             for i in range(nx):
                 s[k, j, i] = z[k, j, i] + beta * s[k, j, i]
+
+
+@jit(parallel=True)
+def enforce_boundaries(u, v, w, bx, by, bt):
+    """Make the boundary faces obey the boundary kinds.
+
+    Walls (and the bottom) get zero normal velocity; a periodic side's last face becomes
+    a copy of its first; open sides and an open top are left as they are.
+    """
+    nzu, nyu, nxu = u.shape
+    nx = nxu - 1
+    ny = v.shape[1] - 1
+    nz = w.shape[0] - 1
+    for k in prange(nzu):
+        for j in range(nyu):
+            if bx == 0:
+                u[k, j, 0] = 0.0
+                u[k, j, nx] = 0.0
+            elif bx == 1:
+                u[k, j, nx] = u[k, j, 0]
+        for i in range(v.shape[2]):
+            if by == 0:
+                v[k, 0, i] = 0.0
+                v[k, ny, i] = 0.0
+            elif by == 1:
+                v[k, ny, i] = v[k, 0, i]
+    for j in range(w.shape[1]):
+        for i in range(w.shape[2]):
+            w[0, j, i] = 0.0
+            if bt == 0:
+                w[nz, j, i] = 0.0
+
+
+@jit(parallel=True)
+def subtract_gradient_bc(u, v, w, p, scale, bx, by, bt):
+    """``u -= scale * grad_h p`` on every face the pressure acts on; ``scale = dt / (rho h)``.
+
+    Interior faces take the difference of their two cells; a periodic side's first face
+    the difference across the side (its last face is set equal to it); an open side or
+    top the difference to the ghost pressure 0.  Wall faces are untouched.
+    """
+    nz, ny, nx = p.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(1, nx):
+                u[k, j, i] -= scale * (p[k, j, i] - p[k, j, i - 1])
+            if bx == 1:
+                u[k, j, 0] -= scale * (p[k, j, 0] - p[k, j, nx - 1])
+                u[k, j, nx] = u[k, j, 0]
+            elif bx == 2:
+                u[k, j, 0] -= scale * p[k, j, 0]
+                u[k, j, nx] += scale * p[k, j, nx - 1]
+        for j in range(1, ny):
+            for i in range(nx):
+                v[k, j, i] -= scale * (p[k, j, i] - p[k, j - 1, i])
+        if by == 1:
+            for i in range(nx):
+                v[k, 0, i] -= scale * (p[k, 0, i] - p[k, ny - 1, i])
+                v[k, ny, i] = v[k, 0, i]
+        elif by == 2:
+            for i in range(nx):
+                v[k, 0, i] -= scale * p[k, 0, i]
+                v[k, ny, i] += scale * p[k, ny - 1, i]
+        if k > 0:
+            for j in range(ny):
+                for i in range(nx):
+                    w[k, j, i] -= scale * (p[k, j, i] - p[k - 1, j, i])
+        elif bt == 2:
+            # slab 0 has no interior w face; it takes the open top face, which no other slab writes
+            for j in range(ny):
+                for i in range(nx):
+                    w[nz, j, i] += scale * p[nz - 1, j, i]
+
+
+@jit
+def laplacian_row_bc(x, out, k, j, bx, by, bt):
+    """``out[k, j, :] = (A x)[k, j, :]`` for the operator A of this module's docstring."""
+    nz, ny, nx = x.shape
+    dyz = 0.0
+    jm = j - 1
+    jp = j + 1
+    if j == 0:
+        if by == 1:
+            jm = ny - 1
+        else:
+            jm = -1
+            dyz += 1.0 if by == 2 else 0.0
+    if j == ny - 1:
+        if by == 1:
+            jp = 0
+        else:
+            jp = -1
+            dyz += 1.0 if by == 2 else 0.0
+    if k == nz - 1 and bt == 2:
+        dyz += 1.0
+    dyz += (jm >= 0) + (jp >= 0) + (k > 0) + (k < nz - 1)
+    for i in range(nx):
+        d = dyz
+        acc = 0.0
+        if i > 0:
+            acc += x[k, j, i - 1]
+            d += 1.0
+        elif bx == 1:
+            acc += x[k, j, nx - 1]
+            d += 1.0
+        elif bx == 2:
+            d += 1.0
+        if i < nx - 1:
+            acc += x[k, j, i + 1]
+            d += 1.0
+        elif bx == 1:
+            acc += x[k, j, 0]
+            d += 1.0
+        elif bx == 2:
+            d += 1.0
+        out[k, j, i] = d * x[k, j, i] - acc
+    if jm >= 0:
+        for i in range(nx):
+            out[k, j, i] -= x[k, jm, i]
+    if jp >= 0:
+        for i in range(nx):
+            out[k, j, i] -= x[k, jp, i]
+    if k > 0:
+        for i in range(nx):
+            out[k, j, i] -= x[k - 1, j, i]
+    if k < nz - 1:
+        for i in range(nx):
+            out[k, j, i] -= x[k + 1, j, i]
+
+
+@jit(parallel=True)
+def laplacian_apply_bc(x, out, bx, by, bt, partial):
+    """``out = A x`` (A = -h^2 lap_h with the boundary kinds); returns x . (A x), deterministic."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            laplacian_row_bc(x, out, k, j, bx, by, bt)
+            acc += row_dot(x, out, k, j)
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def laplacian_diagonal_bc(d, bx, by, bt):
+    """``d`` = the diagonal of A: neighbouring cells plus open ghosts (a periodic self-link of a
+    one-cell axis counts, as it does in :func:`laplacian_row_bc`)."""
+    nz, ny, nx = d.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                c = 0
+                c += 1 if k > 0 else 0
+                c += 1 if (k < nz - 1 or bt == 2) else 0
+                c += 1 if (i > 0 or bx != 0) else 0
+                c += 1 if (i < nx - 1 or bx != 0) else 0
+                c += 1 if (j > 0 or by != 0) else 0
+                c += 1 if (j < ny - 1 or by != 0) else 0
+                d[k, j, i] = c
+
+
+@jit(parallel=True)
+def subtract_mean(a, partial):
+    """``a -= mean(a)`` (deterministic); fixes the free constant of a closed box's pressure."""
+    nz, ny, nx = a.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                acc += a[k, j, i]
+        partial[k] = acc
+    m = sum_partials(partial, nz) / (nz * ny * nx)
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                a[k, j, i] -= m
+    return m
