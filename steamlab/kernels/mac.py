@@ -87,51 +87,16 @@ def divergence_max(u, v, w, inv_h):
     return m * inv_h
 
 
-@jit(parallel=True)
+@jit
 def enforce_walls(u, v, w):
-    """Zero the wall-normal faces: u at x = 0 and x = Lx, v at y = 0 and y = Ly, w at z = 0.
-
-    The open top face ``w[nz]`` is left as it is.
-    """
-    nzu, nyu, nxu = u.shape
-    nx = nxu - 1
-    ny = v.shape[1] - 1
-    for k in prange(nzu):
-        for j in range(nyu):
-            u[k, j, 0] = 0.0
-            u[k, j, nx] = 0.0
-        for i in range(v.shape[2]):
-            v[k, 0, i] = 0.0
-            v[k, ny, i] = 0.0
-    for j in range(w.shape[1]):
-        for i in range(w.shape[2]):
-            w[0, j, i] = 0.0
+    """Zero the wall-normal faces of the default box (side walls, open top): see :func:`enforce_boundaries`."""
+    enforce_boundaries(u, v, w, 0, 0, 2)
 
 
-@jit(parallel=True)
+@jit
 def subtract_gradient(u, v, w, p, scale):
-    """``u -= scale * grad_h p`` on the interior faces and the open top; ``scale = dt / (rho h)``.
-
-    Face differences of the cell pressure p (pressure units); above the top layer the
-    ghost pressure is 0, so ``w[nz] -= scale * (0 - p[nz - 1])``.  Wall faces are untouched.
-    """
-    nz, ny, nx = p.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(1, nx):
-                u[k, j, i] -= scale * (p[k, j, i] - p[k, j, i - 1])
-        for j in range(1, ny):
-            for i in range(nx):
-                v[k, j, i] -= scale * (p[k, j, i] - p[k, j - 1, i])
-        if k > 0:
-            for j in range(ny):
-                for i in range(nx):
-                    w[k, j, i] -= scale * (p[k, j, i] - p[k - 1, j, i])
-        else:
-            # slab 0 has no interior w face; it takes the open top face, which no other slab writes
-            for j in range(ny):
-                for i in range(nx):
-                    w[nz, j, i] -= scale * (0.0 - p[nz - 1, j, i])
+    """``u -= scale * grad_h p`` in the default box (side walls, open top): see :func:`subtract_gradient_bc`."""
+    subtract_gradient_bc(u, v, w, p, scale, 0, 0, 2)
 
 
 @jit
@@ -292,30 +257,27 @@ def laplacian_row_bc(x, out, k, j, bx, by, bt):
     if k == nz - 1 and bt == 2:
         dyz += 1.0
     dyz += (jm >= 0) + (jp >= 0) + (k > 0) + (k < nz - 1)
-    for i in range(nx):
-        d = dyz
-        acc = 0.0
-        if i > 0:
-            acc += x[k, j, i - 1]
-            d += 1.0
-        elif bx == 1:
-            acc += x[k, j, nx - 1]
-            d += 1.0
-        elif bx == 2:
-            d += 1.0
-        if i < nx - 1:
-            acc += x[k, j, i + 1]
-            d += 1.0
-        elif bx == 1:
-            acc += x[k, j, 0]
-            d += 1.0
-        elif bx == 2:
-            d += 1.0
-        out[k, j, i] = d * x[k, j, i] - acc
-    if jm >= 0:
+    end = 1.0 if bx != 0 else 0.0  # the far-side cell (periodic) or the ghost (open) beyond an end
+    if nx == 1:
+        out[k, j, 0] = (dyz + 2.0 * end) * x[k, j, 0] - (2.0 * x[k, j, 0] if bx == 1 else 0.0)
+    else:
+        wl = x[k, j, nx - 1] if bx == 1 else 0.0
+        wr = x[k, j, 0] if bx == 1 else 0.0
+        out[k, j, 0] = (dyz + 1.0 + end) * x[k, j, 0] - x[k, j, 1] - wl
+        d = dyz + 2.0
+        for i in range(1, nx - 1):
+            out[k, j, i] = d * x[k, j, i] - x[k, j, i - 1] - x[k, j, i + 1]
+        out[k, j, nx - 1] = (dyz + 1.0 + end) * x[k, j, nx - 1] - x[k, j, nx - 2] - wr
+    if j > 0:
+        for i in range(nx):
+            out[k, j, i] -= x[k, j - 1, i]
+    elif jm >= 0:
         for i in range(nx):
             out[k, j, i] -= x[k, jm, i]
-    if jp >= 0:
+    if j < ny - 1:
+        for i in range(nx):
+            out[k, j, i] -= x[k, j + 1, i]
+    elif jp >= 0:
         for i in range(nx):
             out[k, j, i] -= x[k, jp, i]
     if k > 0:

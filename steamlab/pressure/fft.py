@@ -1,13 +1,21 @@
-"""``pressure=fft``: the exact fast Poisson solver for the box with walls and an open top.
+"""``pressure=fft``: the exact fast Poisson solver, with the transform chosen by boundary kind.
 
-In x and y the walls are homogeneous Neumann, so the 7-point operator is diagonalised by
-the orthonormal cosine transform (DCT-II) along each of these axes, with eigenvalues
-4 sin^2(pi m / 2n).  What remains per horizontal mode (mx, my) is a tridiagonal system
-in z (Neumann floor, p = 0 in the ghost cell above the open top), solved by the Thomas
-algorithm.  The solve is exact up to round-off (no iterations, no tolerance); its cost
-is O(N (nx + ny)) with the transforms done as small dense matrix products, allocated
-once per grid.  It applies to the grid kinds of steamlab.grid (side walls); any other
-side kind is refused when the solver is built.
+Along x and y the 1D part of the 7-point operator is diagonalised by an orthonormal
+transform that depends on the side kind:
+
+- wall (Neumann): the cosine transform DCT-II, eigenvalues 4 sin^2(pi m / 2n), m = 0..n-1;
+- open (p = 0 in the ghost cell outside): the sine transform DST-I,
+  eigenvalues 4 sin^2(pi (m + 1) / 2(n + 1));
+- periodic: the real discrete Fourier transform (cosines and sines of 2 pi m i / n),
+  eigenvalues 4 sin^2(pi m / n).
+
+What remains per horizontal mode (mx, my) is a tridiagonal system in z (Neumann floor;
+p = 0 in the ghost above an open top, Neumann under a wall top), solved by the Thomas
+algorithm; the one singular mode of a closed box (the constant) is solved by recursion
+from the floor and given zero mean.  The solve is exact up to round-off (no iterations,
+no tolerance); its cost is O(N (nx + ny)) with the transforms done as small dense
+matrix products, allocated once per grid.  It applies to every box of steamlab.grid;
+grids with obstacles or other boundary kinds would be refused.
 """
 from __future__ import annotations
 
@@ -20,12 +28,11 @@ from numba import prange
 
 from ..grid import MacGrid
 from ..kernels.jit import jit
-from ..kernels.mac import enforce_walls, norm2, scaled_divergence, subtract_gradient
+from ..grid import OPEN, PERIODIC, WALL
+from ..kernels.mac import enforce_boundaries, norm2, scaled_divergence, subtract_gradient_bc, subtract_mean
 from ..registry import register
 from ..types import SolveStats
 from .iccg import matvec_dot
-
-SUPPORTED_SIDES = ("wall",)
 
 
 @dataclass
@@ -40,6 +47,48 @@ def cosine_matrix(n: int) -> np.ndarray:
     c = np.cos(np.pi * m * (i + 0.5) / n) * np.sqrt(2.0 / n)
     c[0] /= np.sqrt(2.0)
     return c
+
+
+def sine_matrix(n: int) -> np.ndarray:
+    """Orthonormal DST-I matrix S[m, i] = sqrt(2 / (n + 1)) sin(pi (m + 1)(i + 1) / (n + 1))."""
+    m = np.arange(1, n + 1)[:, None]
+    i = np.arange(1, n + 1)[None, :]
+    return np.sin(np.pi * m * i / (n + 1)) * np.sqrt(2.0 / (n + 1))
+
+
+def fourier_matrix(n: int) -> np.ndarray:
+    """Orthonormal real DFT matrix: row 0 constant, then cos and sin of 2 pi m i / n pairs
+    (m = 1 .. n // 2; for even n the last row is the alternating cosine)."""
+    i = np.arange(n)
+    rows = [np.full(n, 1.0 / np.sqrt(n))]
+    for m in range(1, n // 2 + 1):
+        if 2 * m == n:
+            rows.append(np.cos(np.pi * i) / np.sqrt(n))
+        else:
+            rows.append(np.cos(2 * np.pi * m * i / n) * np.sqrt(2.0 / n))
+            rows.append(np.sin(2 * np.pi * m * i / n) * np.sqrt(2.0 / n))
+    return np.array(rows)
+
+
+def fourier_eigenvalues(n: int) -> np.ndarray:
+    """Eigenvalues of the periodic 1D operator in the row order of :func:`fourier_matrix`."""
+    ms = [0]
+    for m in range(1, n // 2 + 1):
+        ms.extend([m] if 2 * m == n else [m, m])
+    return 4.0 * np.sin(np.pi * np.array(ms, dtype=float) / n) ** 2
+
+
+def axis_transform(n: int, code: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T, lam): the orthonormal transform (rows = eigenvectors) of the 1D operator of one
+    horizontal axis of ``n`` cells with side kind ``code``, and its eigenvalues."""
+    m = np.arange(n)
+    if code == WALL:
+        return cosine_matrix(n), 4.0 * np.sin(np.pi * m / (2 * n)) ** 2
+    if code == OPEN:
+        return sine_matrix(n), 4.0 * np.sin(np.pi * (m + 1) / (2 * (n + 1))) ** 2
+    if code == PERIODIC:
+        return fourier_matrix(n), fourier_eigenvalues(n)
+    raise ValueError(f"pressure=fft has no transform for boundary code {code}")
 
 
 @jit(parallel=True)
@@ -62,14 +111,31 @@ def _transform_xy(a, cx, cy, tmp, out, inverse):
 
 
 @jit(parallel=True)
-def _tridiagonal_z(bh, lam_x, lam_y, cp, out):
-    """Per horizontal mode: (lam_x + lam_y + L_z) x = b, L_z the z part of the operator."""
+def _tridiagonal_z(bh, lam_x, lam_y, cp, out, open_top):
+    """Per horizontal mode: (lam_x + lam_y + L_z) x = b, L_z the z part of the operator.
+
+    Under a wall top the constant mode (lam = 0) is singular; b's mean is zero there,
+    and x is found by recursion from the floor and then given zero mean.
+    """
     nz, ny, nx = bh.shape
     for j in prange(ny):
         for i in range(nx):
             lam = lam_x[i] + lam_y[j]
+            if lam == 0.0 and not open_top:
+                out[0, j, i] = 0.0
+                if nz > 1:
+                    out[1, j, i] = -bh[0, j, i]
+                for k in range(1, nz - 1):
+                    out[k + 1, j, i] = 2.0 * out[k, j, i] - out[k - 1, j, i] - bh[k, j, i]
+                mean = 0.0
+                for k in range(nz):
+                    mean += out[k, j, i]
+                mean /= nz
+                for k in range(nz):
+                    out[k, j, i] -= mean
+                continue
             for k in range(nz):
-                nb = (1.0 if k > 0 else 0.0) + 1.0  # the neighbour above, or the top's ghost
+                nb = (1.0 if k > 0 else 0.0) + (1.0 if (k < nz - 1 or open_top) else 0.0)
                 diag = lam + nb
                 lower = -1.0 if k > 0 else 0.0
                 upper = -1.0 if k < nz - 1 else 0.0
@@ -87,7 +153,10 @@ def _tridiagonal_z(bh, lam_x, lam_y, cp, out):
 
 @register("pressure", "fft", FftParams)
 class FftSolver:
-    """Exact projection: cosine transforms in x and y, a tridiagonal solve in z (one pass, no tolerance)."""
+    """Exact projection: transforms in x and y by side kind, a tridiagonal solve in z (one pass, no tolerance)."""
+
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
 
     def __init__(self, params: FftParams, grid: MacGrid | None = None, **context):
         self.params = params
@@ -96,13 +165,15 @@ class FftSolver:
             self._setup(grid)
 
     def _setup(self, grid: MacGrid) -> None:
-        if grid.sides not in SUPPORTED_SIDES:
-            raise ValueError(f"pressure=fft solves the box with side walls only, not grid.sides={grid.sides!r}; "
-                             "use pressure=iccg")
+        if grid.sides not in self.SIDES or grid.top not in self.TOPS:
+            raise ValueError(f"pressure=fft has no transform for grid.sides={grid.sides!r}, grid.top={grid.top!r}; "
+                             f"it handles sides {', '.join(self.SIDES)} and tops {', '.join(self.TOPS)}")
         self.grid = grid
-        self.cx, self.cy = cosine_matrix(grid.nx), cosine_matrix(grid.ny)
-        self.lam_x = 4.0 * np.sin(np.pi * np.arange(grid.nx) / (2 * grid.nx)) ** 2
-        self.lam_y = 4.0 * np.sin(np.pi * np.arange(grid.ny) / (2 * grid.ny)) ** 2
+        bx, by, bt = grid.codes
+        self.cx, self.lam_x = axis_transform(grid.nx, bx)
+        self.cy, self.lam_y = axis_transform(grid.ny, by)
+        self.lam_x[np.abs(self.lam_x) < 1e-14] = 0.0
+        self.lam_y[np.abs(self.lam_y) < 1e-14] = 0.0
         self.b, self.bh, self.tmp, self.cp, self.ph, self.r = (np.zeros(grid.shape) for _ in range(6))
         self.partial = np.zeros(grid.nz)
 
@@ -117,18 +188,24 @@ class FftSolver:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         if grid != self.grid:
             self._setup(grid)
-        enforce_walls(u, v, w)
+        codes = grid.codes
+        enforce_boundaries(u, v, w, *codes)
         bb = scaled_divergence(u, v, w, -grid.h * rho / dt, self.b, self.partial)
+        if grid.closed:
+            subtract_mean(self.b, self.partial)
+            bb = float(np.dot(self.b.ravel(), self.b.ravel()))
         if bb == 0.0:
             p[...] = 0.0
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         if not math.isfinite(bb):
             return SolveStats(0, math.nan, False, time.perf_counter() - t0)
         _transform_xy(self.b, self.cx, self.cy, self.tmp, self.bh, False)
-        _tridiagonal_z(self.bh, self.lam_x, self.lam_y, self.cp, self.ph)
+        _tridiagonal_z(self.bh, self.lam_x, self.lam_y, self.cp, self.ph, codes[2] == OPEN)
         _transform_xy(self.ph, self.cx, self.cy, self.tmp, p, True)
-        matvec_dot(p, self.r, self.partial)
+        if grid.closed:
+            subtract_mean(p, self.partial)
+        matvec_dot(p, self.r, self.partial, *codes)
         self.r -= self.b
         res = norm2(self.r, self.partial) / math.sqrt(bb)  # relative: ||A p - b|| / ||b||
-        subtract_gradient(u, v, w, p, dt / (rho * grid.h))
+        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *codes)
         return SolveStats(1, res, True, time.perf_counter() - t0)

@@ -2,12 +2,13 @@
 
 The pressure p (cell centres, pressure units) solves
 
-    lap_h p = (rho / dt) div_h u*,   dp/dn = 0 at the walls,   p = 0 in the ghost cell above the top,
+    lap_h p = (rho / dt) div_h u*,   dp/dn = 0 at the walls,   p = 0 in the ghost cell beyond an open
+    side or top, periodic across periodic sides,
 
 and the velocity becomes divergence free by ``u -= dt / (rho h) * (face difference of p)``.
 With the 7-point stencil written as the symmetric positive-definite matrix A = -h^2 lap_h
-(diagonal: number of neighbouring cells, +1 for a top-layer cell whose ghost is Dirichlet;
--1 to each neighbouring cell) the system is
+(diagonal: number of neighbouring cells, +1 for each open ghost; -1 to each neighbouring
+cell; see :mod:`steamlab.kernels.mac`) the system is
 
     A p = b,   b = -(h^2 rho / dt) div_h u* = -(h rho / dt) * (net face outflow of u*).
 
@@ -17,6 +18,9 @@ residual ||b - A p||_2 / ||b||_2 is also the relative L2 norm of the divergence 
 The preconditioner is IC(0): M = (E + L) E^-1 (E + L^T), L the strictly lower part of A and
 E the diagonal with E_c = A_cc - sum over lower neighbours n of 1 / E_n, so that M has A's
 sparsity and A's diagonal.  A depends on the grid only, so E is computed once per grid.
+Across periodic sides the factor leaves out the wrap-around couplings (M is still SPD, so
+CG converges to A's solution, a little more slowly).  In a closed box (no open side or
+top) A is singular: b is projected onto zero mean and p is returned with zero mean.
 """
 from __future__ import annotations
 
@@ -29,8 +33,8 @@ from numba import prange
 
 from steamlab.grid import MacGrid
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (cg_direction, cg_update, enforce_walls, row_dot, scaled_divergence,
-                                  subtract_gradient, sum_partials)
+from steamlab.kernels.mac import (cg_direction, cg_update, enforce_boundaries, laplacian_row_bc, row_dot,
+                                  scaled_divergence, subtract_gradient_bc, subtract_mean, sum_partials)
 from steamlab.registry import register
 from steamlab.types import SolveStats
 
@@ -38,81 +42,65 @@ _MAX_RESTARTS = 4
 
 
 @jit
-def ic0_factor(inv_e):
-    """Fill ``inv_e`` (nz, ny, nx) with 1 / E, the IC(0) diagonal of A (dimensionless)."""
+def ic0_factor(inv_e, bx=0, by=0, bt=2):
+    """Fill ``inv_e`` (nz, ny, nx) with 1 / E, the IC(0) diagonal of A (dimensionless).
+
+    ``bx, by, bt`` are the grid's boundary codes.  A pivot below a quarter of A's diagonal
+    (which happens only at the last cell of a singular, closed box) is replaced by the
+    diagonal itself.
+    """
     nz, ny, nx = inv_e.shape
     for k in range(nz):
         for j in range(ny):
             for i in range(nx):
-                d = 0.0
+                d = a_diagonal(i, j, k, nx, ny, nz, bx, by, bt)
                 lower = 0.0
                 if i > 0:
-                    d += 1.0
                     lower += inv_e[k, j, i - 1]
-                if i < nx - 1:
-                    d += 1.0
                 if j > 0:
-                    d += 1.0
                     lower += inv_e[k, j - 1, i]
-                if j < ny - 1:
-                    d += 1.0
                 if k > 0:
-                    d += 1.0
                     lower += inv_e[k - 1, j, i]
-                # +1 for the cell above, or for the p = 0 ghost above the top layer
-                d += 1.0
-                inv_e[k, j, i] = 1.0 / (d - lower)
+                e = d - lower
+                if e < 0.25 * d:
+                    e = d
+                inv_e[k, j, i] = 1.0 / e
 
 
-@jit
-def _a_row(x, out, k, j):
-    """``out[k, j, :] = (A x)[k, j, :]``."""
-    nz, ny, nx = x.shape
-    # neighbours in y and z; the +1 is the cell above, or the p = 0 ghost above the top layer
-    dyz = 1.0 + (j > 0) + (j < ny - 1) + (k > 0)
-    if nx == 1:
-        out[k, j, 0] = dyz * x[k, j, 0]
-    else:
-        out[k, j, 0] = (dyz + 1.0) * x[k, j, 0] - x[k, j, 1]
-        d = dyz + 2.0
-        for i in range(1, nx - 1):
-            out[k, j, i] = d * x[k, j, i] - x[k, j, i - 1] - x[k, j, i + 1]
-        out[k, j, nx - 1] = (dyz + 1.0) * x[k, j, nx - 1] - x[k, j, nx - 2]
-    if j > 0:
-        for i in range(nx):
-            out[k, j, i] -= x[k, j - 1, i]
-    if j < ny - 1:
-        for i in range(nx):
-            out[k, j, i] -= x[k, j + 1, i]
-    if k > 0:
-        for i in range(nx):
-            out[k, j, i] -= x[k - 1, j, i]
-    if k < nz - 1:
-        for i in range(nx):
-            out[k, j, i] -= x[k + 1, j, i]
+@jit(inline="always")
+def a_diagonal(i, j, k, nx, ny, nz, bx, by, bt):
+    """A's diagonal at cell (k, j, i): neighbouring cells plus open ghosts."""
+    d = 0.0
+    d += 1.0 if (i > 0 or bx != 0) else 0.0
+    d += 1.0 if (i < nx - 1 or bx != 0) else 0.0
+    d += 1.0 if (j > 0 or by != 0) else 0.0
+    d += 1.0 if (j < ny - 1 or by != 0) else 0.0
+    d += 1.0 if k > 0 else 0.0
+    d += 1.0 if (k < nz - 1 or bt == 2) else 0.0
+    return d
 
 
 @jit(parallel=True)
-def matvec_dot(x, out, partial):
+def matvec_dot(x, out, partial, bx=0, by=0, bt=2):
     """``out = A x``; returns x . (A x), deterministic."""
     nz, ny, nx = x.shape
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
-            _a_row(x, out, k, j)
+            laplacian_row_bc(x, out, k, j, bx, by, bt)
             acc += row_dot(x, out, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
 
 
 @jit(parallel=True)
-def residual(b, x, r, partial):
+def residual(b, x, r, partial, bx=0, by=0, bt=2):
     """``r = b - A x``; returns ||r||^2, deterministic."""
     nz, ny, nx = x.shape
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
-            _a_row(x, r, k, j)
+            laplacian_row_bc(x, r, k, j, bx, by, bt)
             for i in range(nx):
                 r[k, j, i] = b[k, j, i] - r[k, j, i]
             acc += row_dot(r, r, k, j)
@@ -319,7 +307,7 @@ def ic0_apply(inv_e, r, z):
 
 
 @jit
-def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
+def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm, bx, by, bt):
     """Solve A x = b in place by IC(0)-preconditioned CG; returns (iterations, ||b - A x|| / ||b||).
 
     ``bb`` = ||b||^2 > 0.  Stops when the true relative residual is <= ``tol`` or after
@@ -329,7 +317,7 @@ def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
     target = tol * tol * bb
     rr = np.inf
     if warm:
-        rr = residual(b, x, r, partial)
+        rr = residual(b, x, r, partial, bx, by, bt)
     if not (rr <= bb):
         # a warm start worse than x = 0 (or not finite) is dropped
         x[:] = 0.0
@@ -342,7 +330,7 @@ def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
         rz = ic0_apply(inv_e, r, z)
         _copy(z, s)
         while it < max_iter:
-            sq = matvec_dot(s, q, partial)
+            sq = matvec_dot(s, q, partial, bx, by, bt)
             if not (sq > 0.0):
                 break
             alpha = rz / sq
@@ -353,7 +341,7 @@ def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
             rz_new = ic0_apply(inv_e, r, z)
             cg_direction(s, z, rz_new / rz)
             rz = rz_new
-        rr = residual(b, x, r, partial)
+        rr = residual(b, x, r, partial, bx, by, bt)
         if rr != rr:
             break
     return it, math.sqrt(rr / bb)
@@ -361,7 +349,8 @@ def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm):
 
 @jit
 def apply_poisson_matrix(x, out):
-    """``out = A x`` with A the projection matrix (7-point -h^2 lap_h, walls Neumann, top ghost 0)."""
+    """``out = A x`` with A the projection matrix of the default box (7-point -h^2 lap_h, walls Neumann,
+    top ghost 0)."""
     partial = np.empty(x.shape[0])
     matvec_dot(x, out, partial)
     return out
@@ -381,14 +370,25 @@ class _Workspace:
         self.x = np.zeros(shape)  # float64 pressure, used when the caller's p is not float64
         self.inv_e = np.zeros(shape)
         self.partial = np.zeros(grid.nz)
-        (factor or ic0_factor)(self.inv_e)
+        self.codes = grid.codes
+        (factor or ic0_factor)(self.inv_e, *self.codes)
 
     def solve(self, p, bb: float, tol: float, max_iter: int, warm: bool) -> tuple[int, float]:
+        """Solve A p = b (b in ``self.b``, ||b||^2 = ``bb``); a closed box's b and p get zero mean."""
         x = p if p.dtype == np.float64 and p.flags.c_contiguous else self.x
         if x is not p:
             x[...] = p
-        it, res = pcg(self.b, bb, x, self.r, self.z, self.s, self.q, self.inv_e, self.partial,
-                      float(tol), int(max_iter), bool(warm))
+        if self.grid.closed:
+            subtract_mean(self.b, self.partial)
+            bb = float(np.dot(self.b.ravel(), self.b.ravel()))
+            if bb == 0.0:
+                x[...] = 0.0
+                it, res = 0, 0.0
+        if not (self.grid.closed and bb == 0.0):
+            it, res = pcg(self.b, bb, x, self.r, self.z, self.s, self.q, self.inv_e, self.partial,
+                          float(tol), int(max_iter), bool(warm), *self.codes)
+        if self.grid.closed:
+            subtract_mean(x, self.partial)
         if x is not p:
             p[...] = x
         return int(it), float(res)
@@ -439,6 +439,9 @@ class IccgParams:
 class IccgSolver:
     """Incomplete-Cholesky (IC(0)) preconditioned conjugate gradients for the pressure projection."""
 
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
+
     def __init__(self, params: IccgParams, grid: MacGrid | None = None, **context):
         _check_solver_params(params.tol, params.max_iter)
         self.params = params
@@ -472,7 +475,7 @@ class IccgSolver:
         if dt == 0.0:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         ws = self._workspace(grid)
-        enforce_walls(u, v, w)
+        enforce_boundaries(u, v, w, *grid.codes)
         bb = scaled_divergence(u, v, w, -grid.h * rho / dt, ws.b, ws.partial)
         if bb == 0.0:
             p[...] = 0.0
@@ -480,5 +483,5 @@ class IccgSolver:
         if not math.isfinite(bb):
             return SolveStats(0, math.nan, False, time.perf_counter() - t0)
         it, res = ws.solve(p, bb, self.params.tol, self.params.max_iter, self.params.warm_start)
-        subtract_gradient(u, v, w, p, dt / (rho * grid.h))
+        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *grid.codes)
         return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)

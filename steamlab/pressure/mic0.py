@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from ..kernels.jit import jit
 from ..registry import register
-from .iccg import IccgSolver, _Workspace
+from .iccg import IccgSolver, _Workspace, a_diagonal
 
 
 @dataclass
@@ -32,13 +32,14 @@ class Mic0Params:
 
 
 @jit
-def mic0_factor(inv_e, tau, sigma):
-    """Fill ``inv_e`` with 1 / E, the MIC(0) diagonal of A."""
+def mic0_factor(inv_e, tau, sigma, bx, by, bt):
+    """Fill ``inv_e`` with 1 / E, the MIC(0) diagonal of A (boundary codes ``bx, by, bt``;
+    periodic wrap-around couplings are left out of the factor, as in IC(0))."""
     nz, ny, nx = inv_e.shape
     for k in range(nz):
         for j in range(ny):
             for i in range(nx):
-                d = 1.0 + (i > 0) + (i < nx - 1) + (j > 0) + (j < ny - 1) + (k > 0)  # +1: above or the ghost
+                d = a_diagonal(i, j, k, nx, ny, nz, bx, by, bt)
                 e = d
                 if i > 0:
                     e -= (1.0 + tau * ((j < ny - 1) + (k < nz - 1))) * inv_e[k, j, i - 1]
@@ -62,4 +63,4 @@ class Mic0Solver(IccgSolver):
 
     def _make_workspace(self, grid) -> _Workspace:
         tau = self.params.tau
-        return _Workspace(grid, factor=lambda inv_e: mic0_factor(inv_e, tau, 0.25))
+        return _Workspace(grid, factor=lambda inv_e, bx, by, bt: mic0_factor(inv_e, tau, 0.25, bx, by, bt))

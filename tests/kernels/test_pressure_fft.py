@@ -41,6 +41,28 @@ def test_fft_matches_iccg_and_leaves_round_off_divergence(shape, rho):
 
 
 def test_fft_refuses_other_boundaries_clearly():
-    fake = types.SimpleNamespace(sides="periodic", nx=4, ny=4, nz=4)
-    with pytest.raises(ValueError, match="pressure=fft.*side walls.*iccg"):
+    fake = types.SimpleNamespace(sides="slip", top="open", nx=4, ny=4, nz=4)
+    with pytest.raises(ValueError, match="pressure=fft has no transform.*sides=.slip.*handles sides wall, periodic, open"):
         FftSolver(FftParams(), grid=fake)
+
+
+@pytest.mark.parametrize("code", [0, 1, 2])
+@pytest.mark.parametrize("n", [1, 2, 5, 8])
+def test_axis_transform_diagonalises_the_1d_operator(code, n):
+    """T A1 T^T = diag(lam) and T T^T = I for the 1D operator of each side kind, built independently."""
+    from steamlab.pressure.fft import axis_transform
+
+    a = np.zeros((n, n))
+    for i in range(n):
+        for nb in (i - 1, i + 1):
+            if 0 <= nb < n:
+                a[i, i] += 1.0
+                a[i, nb] -= 1.0
+            elif code == 1:  # periodic: the cell on the far side
+                a[i, i] += 1.0
+                a[i, nb % n] -= 1.0
+            elif code == 2:  # open: the p = 0 ghost
+                a[i, i] += 1.0
+    t, lam = axis_transform(n, code)
+    np.testing.assert_allclose(t @ t.T, np.eye(n), atol=1e-13)
+    np.testing.assert_allclose(t @ a @ t.T, np.diag(lam), atol=1e-12)
