@@ -9,13 +9,19 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, limit_to_departure
+from ..kernels.interp import periodic_mask
 from .semi_lagrangian import BACKTRACES, _check
 
 
 class CorrectedScheme:
-    """Base: ``_step(q, off, u, v, w, s, box, out)`` is the scheme; this class does checks and buffers."""
+    """Base: ``_step(q, off, u, v, w, s, box, out)`` is the scheme; this class does checks and buffers.
+
+    ``box`` = (nx, ny, nz, per): the domain in cells and the periodic-axes mask.
+    """
 
     revert = 1
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
 
     def __init__(self, params, grid=None, **context) -> None:
         if params.backtrace not in BACKTRACES:
@@ -34,14 +40,14 @@ class CorrectedScheme:
         return self._scratch[shape]
 
     def _sl(self, q, off, u, v, w, s, box, out):
-        advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2, out)
+        advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2, out, box[3])
 
     def _limit(self, q, off, u, v, w, s, box, candidate, fallback, out):
         limit_to_departure(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2,
-                           candidate, fallback, self.revert, out)
+                           candidate, fallback, self.revert, out, box[3])
 
     def _run(self, grid, q, off, u, v, w, dt, out):
-        box = (float(grid.nx), float(grid.ny), float(grid.nz))
+        box = (float(grid.nx), float(grid.ny), float(grid.nz), periodic_mask(grid.codes))
         self._step(q, off, u, v, w, float(dt) / grid.h, box, out)
 
     def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:

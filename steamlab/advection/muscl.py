@@ -2,10 +2,11 @@
 
 Cell-centred q is updated by the net flux through its faces, F = u_f q_f, with q_f
 the upwind value of a MUSCL reconstruction limited by van Leer's limiter (no new
-extrema in 1-D, TVD), integrated by SSP-RK2 (Heun).  Wall faces carry no flux; at the
-open top the outflow takes the top cell's value and inflow brings the same value
-(zero gradient, as the semi-Lagrangian clip does).  Sum(q) h^3 therefore changes only
-by what crosses the top.  Stability needs a CFL number (sum over axes of |u| dt / h)
+extrema in 1-D, TVD), integrated by SSP-RK2 (Heun).  Wall faces carry no flux; across
+a periodic side the stencil wraps (the seam face's flux leaves one cell and enters the
+other); at an open side or top the outflow takes the boundary cell's value and inflow
+brings the same value (zero gradient, as the semi-Lagrangian clip does).  Sum(q) h^3
+therefore changes only by what crosses open boundaries.  Stability needs a CFL number (sum over axes of |u| dt / h)
 of at most ``cfl``; a larger step is split into n = ceil(CFL / cfl) equal sub-steps
 (the rule), at most ``max_substeps``, else the step is refused with a message.
 The velocity's self-advection is not conservative by nature of the MAC staggering;
@@ -20,6 +21,7 @@ import numpy as np
 from numba import prange
 
 from ..kernels.backtrace import OFF_U, OFF_V, OFF_W, advect_linear
+from ..kernels.interp import periodic_mask
 from ..kernels.jit import jit
 from ..registry import register
 from .semi_lagrangian import _check
@@ -48,10 +50,21 @@ def _face(qm2, qm1, q0, q1, vel):
     return q0 - 0.5 * _vl(q0 - qm1, q1 - q0)
 
 
+@jit(inline="always")
+def _ix(a, n, periodic):
+    """Stencil index a wrapped (periodic) or clamped into [0, n - 1]."""
+    if periodic:
+        return a % n
+    return min(max(a, 0), n - 1)
+
+
 @jit(parallel=True)
-def _rhs(q, u, v, w, inv_h, out):
-    """out = -div(u q) per cell (1/time units of q), upwind-MUSCL fluxes, walls closed, top zero-gradient."""
+def _rhs(q, u, v, w, inv_h, bx, by, out):
+    """out = -div(u q) per cell (1/time units of q), upwind-MUSCL fluxes; boundaries by kind
+    (``bx``, ``by`` side codes; walls closed, periodic wrapped, open and the top zero-gradient)."""
     nz, ny, nx = q.shape
+    px = bx == 1
+    py = by == 1
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
@@ -59,15 +72,29 @@ def _rhs(q, u, v, w, inv_h, out):
                 for side in range(2):  # x faces i (side 0) and i + 1 (side 1)
                     f = i + side
                     vel = u[k, j, f]
-                    if vel != 0.0 and 0 < f < nx:
-                        qf = _face(q[k, j, max(f - 2, 0)], q[k, j, f - 1], q[k, j, f], q[k, j, min(f + 1, nx - 1)], vel)
-                        net += (vel * qf) * (1.0 if side == 1 else -1.0)
+                    if vel == 0.0:
+                        continue
+                    if 0 < f < nx or px:
+                        qf = _face(q[k, j, _ix(f - 2, nx, px)], q[k, j, _ix(f - 1, nx, px)], q[k, j, _ix(f, nx, px)],
+                                   q[k, j, _ix(f + 1, nx, px)], vel)
+                    elif bx == 2:
+                        qf = q[k, j, 0] if f == 0 else q[k, j, nx - 1]
+                    else:
+                        continue
+                    net += (vel * qf) * (1.0 if side == 1 else -1.0)
                 for side in range(2):
                     f = j + side
                     vel = v[k, f, i]
-                    if vel != 0.0 and 0 < f < ny:
-                        qf = _face(q[k, max(f - 2, 0), i], q[k, f - 1, i], q[k, f, i], q[k, min(f + 1, ny - 1), i], vel)
-                        net += (vel * qf) * (1.0 if side == 1 else -1.0)
+                    if vel == 0.0:
+                        continue
+                    if 0 < f < ny or py:
+                        qf = _face(q[k, _ix(f - 2, ny, py), i], q[k, _ix(f - 1, ny, py), i], q[k, _ix(f, ny, py), i],
+                                   q[k, _ix(f + 1, ny, py), i], vel)
+                    elif by == 2:
+                        qf = q[k, 0, i] if f == 0 else q[k, ny - 1, i]
+                    else:
+                        continue
+                    net += (vel * qf) * (1.0 if side == 1 else -1.0)
                 for side in range(2):
                     f = k + side
                     vel = w[f, j, i]
@@ -109,6 +136,9 @@ def _cfl(u, v, w, dt_over_h):
 class Muscl:
     """Conservative MUSCL / van Leer finite volumes with SSP-RK2 for scalars; sub-stepped to ``cfl``."""
 
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
+
     def __init__(self, params: MusclParams, grid=None, **context) -> None:
         if not 0.0 < params.cfl <= 1.0:
             raise ValueError(f"advection.cfl={params.cfl!r} is not allowed: a sub-step CFL bound in (0, 1]")
@@ -147,11 +177,12 @@ class Muscl:
         n = self.substeps(grid, u, v, w, dt)
         h = dt / n
         inv_h = 1.0 / grid.h
+        bx, by, _bt = grid.codes
         self.cur[...] = q
         for _ in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
-            _rhs(self.cur, u, v, w, inv_h, self.k1)
+            _rhs(self.cur, u, v, w, inv_h, bx, by, self.k1)
             _combine(1.0, self.cur, h, self.k1, 0.0, self.k1, self.q1)
-            _rhs(self.q1, u, v, w, inv_h, self.k1)
+            _rhs(self.q1, u, v, w, inv_h, bx, by, self.k1)
             _combine(0.5, self.cur, 0.5, self.q1, 0.5 * h, self.k1, self.cur)
         out[...] = self.cur
 
@@ -162,5 +193,6 @@ class Muscl:
         _check("out_w", out_w, grid.shape_w, u, v, w)
         s = float(dt) / grid.h
         box = (float(grid.nx), float(grid.ny), float(grid.nz))
+        per = periodic_mask(grid.codes)
         for q, off, out in ((u, OFF_U, out_u), (v, OFF_V, out_v), (w, OFF_W, out_w)):
-            advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], 1, out)
+            advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], 1, out, per)

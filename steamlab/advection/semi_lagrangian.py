@@ -20,6 +20,7 @@ from ..kernels.backtrace import OFF_V as _OFF_V
 from ..kernels.backtrace import OFF_W as _OFF_W
 from ..kernels.backtrace import advect_cubic as _advect_cubic
 from ..kernels.backtrace import advect_linear as _advect_linear
+from ..kernels.interp import periodic_mask
 from ..registry import register
 
 INTERPOLATIONS = ("linear", "monotone_cubic")
@@ -44,9 +45,13 @@ class SemiLagrangian:
     """Semi-Lagrangian back-tracing; interpolation linear | monotone_cubic, backtrace euler | rk2.
 
     The departure point of a sample at x is x - dt U(x) (euler) or x - dt U(x - dt U(x) / 2)
-    (rk2, midpoint), U the trilinear air velocity; it is clipped to the domain box.
-    Both interpolations are bounded by the input's extrema (no new extrema).
+    (rk2, midpoint), U the trilinear air velocity; it is clipped to the domain box, or
+    wrapped across periodic sides.  Both interpolations are bounded by the input's
+    extrema (no new extrema).
     """
+
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
 
     def __init__(self, params: SemiLagrangianParams, **context) -> None:
         if params.interpolation not in INTERPOLATIONS:
@@ -65,7 +70,7 @@ class SemiLagrangian:
     def _run(self, grid, q, off, u, v, w, dt, out) -> None:
         self._kernel(
             q, off[0], off[1], off[2], u, v, w, float(dt) / grid.h,
-            float(grid.nx), float(grid.ny), float(grid.nz), self._rk2, out,
+            float(grid.nx), float(grid.ny), float(grid.nz), self._rk2, out, periodic_mask(grid.codes),
         )
 
     def _check_velocity(self, grid, u, v, w) -> None:

@@ -3,14 +3,15 @@
 Positions are in cells (physical position / h) so that dt = 0 or zero velocity lands
 exactly on the samples.  A sample at index (i, j, k) of a field with offsets
 (ox, oy, oz) sits at (i + ox, j + oy, k + oz); departure points are clipped to the
-domain box [0, nx] x [0, ny] x [0, nz].
+domain box [0, nx] x [0, ny] x [0, nz] except along periodic axes (``per``, as in
+:mod:`steamlab.kernels.interp`), where the samplers wrap them.
 """
 from __future__ import annotations
 
 import numba
 
 from .cubic import sample_monotone_cubic
-from .interp import clamp_index, sample_linear, sample_velocity
+from .interp import axis_index, clamp_index, sample_linear, sample_velocity
 from .jit import jit
 
 # Sample offsets (in cells) of the cell centres and of the u, v, w faces.
@@ -30,43 +31,45 @@ def clip(x, hi):
 
 
 @jit
-def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2):
-    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box."""
-    vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0)
+def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2, per=0):
+    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box (not along periodic axes)."""
+    vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0, per)
     if rk2:
-        vx, vy, vz = sample_velocity(u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0)
-    return clip(x - s * vx, lx), clip(y - s * vy, ly), clip(z - s * vz, lz)
+        vx, vy, vz = sample_velocity(u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0, per)
+    xd = x - s * vx if per & 1 else clip(x - s * vx, lx)
+    yd = y - s * vy if per & 2 else clip(y - s * vy, ly)
+    return xd, yd, clip(z - s * vz, lz)
 
 
 # Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
 @jit(parallel=True)
-def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0):
     """out[k, j, i] = q (trilinear) at the departure point of sample (i + ox, j + oy, k + oz).
 
     Positions in cells: ``s`` = dt / h turns a velocity into a displacement in cells;
-    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag.
+    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag; ``per`` the periodic axes.
     """
     nk, nj, ni = out.shape
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
-                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
-                out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0)
+                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0, per)
 
 
 @jit(parallel=True)
-def advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+def advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0):
     """As :func:`advect_linear`, with the limited tricubic interpolation."""
     nk, nj, ni = out.shape
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
-                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
-                out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0)
+                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0, per)
 
 
 @jit(parallel=True)
-def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out):
+def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out, per=0):
     """Keep ``candidate`` within the extrema of the 8 samples of ``q`` around each departure point.
 
     Where it leaves that range, ``revert`` = 1 takes ``fallback`` (Selle et al. 2008's
@@ -77,12 +80,10 @@ def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fa
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
-                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2)
-                i0, _tx = clamp_index(xd - ox, nx)
-                j0, _ty = clamp_index(yd - oy, ny)
+                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                i0, i1, _tx = axis_index(xd - ox, nx, per & 1, ox)
+                j0, j1, _ty = axis_index(yd - oy, ny, per & 2, oy)
                 k0, _tz = clamp_index(zd - oz, nz)
-                i1 = i0 + 1 if nx > 1 else i0
-                j1 = j0 + 1 if ny > 1 else j0
                 k1 = k0 + 1 if nz > 1 else k0
                 lo = q[k0, j0, i0]
                 hi = lo

@@ -9,7 +9,8 @@ magnitude (the Fritsch-Carlson box).  The cubic is then monotone on [0, 1] and s
 within [min(f0, f1), max(f0, f1)]; a final clamp to that interval removes round-off.
 
 The tricubic sampler uses the index conventions of ``interp.sample_linear``
-(fractional index clamped to [0, n - 1], stencil indices clamped into the array).
+(fractional index clamped to [0, n - 1], stencil indices clamped into the array; along
+a periodic axis, ``per`` as there, the stencil wraps instead).
 """
 from __future__ import annotations
 
@@ -79,19 +80,30 @@ def _layer(q, k, ja, jb, jc, jd, ia, ib, ic, id_, tx, ty):
     return monotone_cubic(r0, r1, r2, r3, ty)
 
 
+@jit(inline="always")
+def _axis_stencil(f, n, periodic, off):
+    """(a, b, c, d, t): the four stencil indices around fractional index ``f`` and t in [0, 1)."""
+    if periodic:
+        m = n - 1 if off == 0.0 else n
+        fl = math.floor(f)
+        i0 = int(fl) % m
+        return (i0 - 1) % m, i0, (i0 + 1) % m, (i0 + 2) % m, f - fl
+    i0, t = _cubic_index(f, n)
+    a, b, c, d = _stencil(i0, n)
+    return a, b, c, d, t
+
+
 @jit
-def sample_monotone_cubic(q, ox, oy, oz, x, y, z, inv_h):
+def sample_monotone_cubic(q, ox, oy, oz, x, y, z, inv_h, per=0):
     """Tricubic monotone value of ``q`` (samples at offsets ox, oy, oz) at the physical point (x, y, z).
 
     Tensor product of ``monotone_cubic`` along x, then y, then z on the 4x4x4 stencil;
     the result lies within [min, max] of the 8 samples of the enclosing cell.
     """
     nz, ny, nx = q.shape
-    i0, tx = _cubic_index(x * inv_h - ox, nx)
-    j0, ty = _cubic_index(y * inv_h - oy, ny)
+    ia, ib, ic, id_, tx = _axis_stencil(x * inv_h - ox, nx, per & 1, ox)
+    ja, jb, jc, jd, ty = _axis_stencil(y * inv_h - oy, ny, per & 2, oy)
     k0, tz = _cubic_index(z * inv_h - oz, nz)
-    ia, ib, ic, id_ = _stencil(i0, nx)
-    ja, jb, jc, jd = _stencil(j0, ny)
     ka, kb, kc, kd = _stencil(k0, nz)
     if tz == 0.0:
         return _layer(q, kb, ja, jb, jc, jd, ia, ib, ic, id_, tx, ty)

@@ -5,6 +5,11 @@ physical point (x, y, z) through fractional indices fi = x / h - ox etc., clampe
 the array so that points outside the samples take the nearest boundary value.
 Offsets: cell centres (0.5, 0.5, 0.5); u faces (0, 0.5, 0.5); v (0.5, 0, 0.5);
 w (0.5, 0.5, 0).
+
+``per`` is a bit mask of the periodic horizontal axes (1: x, 2: y; :func:`periodic_mask`).
+Along a periodic axis the point is wrapped into the domain and the samples wrap too:
+a cell-centred array repeats every n samples, a face array along its own axis every
+n - 1 (its last face is a copy of its first).
 """
 from __future__ import annotations
 
@@ -29,15 +34,34 @@ def clamp_index(f, n):
     return i0, f - i0
 
 
+def periodic_mask(codes) -> int:
+    """The ``per`` bit mask of a grid's boundary codes (side x, side y, top)."""
+    return (1 if codes[0] == 1 else 0) | (2 if codes[1] == 1 else 0)
+
+
 @jit(inline="always")
-def sample_linear(q, ox, oy, oz, x, y, z, inv_h):
+def axis_index(f, n, periodic, off):
+    """(i0, i1, t) with f = i0 + t, 0 <= t <= 1, for ``n`` samples at offset ``off``.
+
+    Not periodic: clamped as :func:`clamp_index`.  Periodic: i0, i1 wrapped with the period
+    of the samples (n - 1 for a face array along its own axis, ``off`` = 0, else n).
+    """
+    if periodic:
+        m = n - 1 if off == 0.0 else n
+        fl = math.floor(f)
+        i0 = int(fl) % m
+        return i0, (i0 + 1) % m, f - fl
+    i0, t = clamp_index(f, n)
+    return i0, (i0 + 1 if n > 1 else i0), t
+
+
+@jit(inline="always")
+def sample_linear(q, ox, oy, oz, x, y, z, inv_h, per=0):
     """Trilinear value of ``q`` (samples at offsets ox, oy, oz) at the physical point (x, y, z)."""
     nz, ny, nx = q.shape
-    i0, tx = clamp_index(x * inv_h - ox, nx)
-    j0, ty = clamp_index(y * inv_h - oy, ny)
+    i0, i1, tx = axis_index(x * inv_h - ox, nx, per & 1, ox)
+    j0, j1, ty = axis_index(y * inv_h - oy, ny, per & 2, oy)
     k0, tz = clamp_index(z * inv_h - oz, nz)
-    i1 = i0 + 1 if nx > 1 else i0
-    j1 = j0 + 1 if ny > 1 else j0
     k1 = k0 + 1 if nz > 1 else k0
     c00 = q[k0, j0, i0] * (1.0 - tx) + q[k0, j0, i1] * tx
     c10 = q[k0, j1, i0] * (1.0 - tx) + q[k0, j1, i1] * tx
@@ -49,9 +73,9 @@ def sample_linear(q, ox, oy, oz, x, y, z, inv_h):
 
 
 @jit
-def sample_velocity(u, v, w, x, y, z, inv_h):
+def sample_velocity(u, v, w, x, y, z, inv_h, per=0):
     """Air velocity (ux, uy, uz) at the physical point (x, y, z) from the MAC face velocities."""
-    ux = sample_linear(u, 0.0, 0.5, 0.5, x, y, z, inv_h)
-    uy = sample_linear(v, 0.5, 0.0, 0.5, x, y, z, inv_h)
-    uz = sample_linear(w, 0.5, 0.5, 0.0, x, y, z, inv_h)
+    ux = sample_linear(u, 0.0, 0.5, 0.5, x, y, z, inv_h, per)
+    uy = sample_linear(v, 0.5, 0.0, 0.5, x, y, z, inv_h, per)
+    uz = sample_linear(w, 0.5, 0.5, 0.0, x, y, z, inv_h, per)
     return ux, uy, uz
