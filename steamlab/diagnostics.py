@@ -38,7 +38,7 @@ NAMES = {
     "steam_mass": ("1", "total mass of the steam droplets (grid units)"),
     "vapor_mass": ("1", "total water vapour mass, sum of qv h^3 (grid units)"),
     "water_emitted": ("1", "cumulative water vapour emitted by the surface"),
-    "water_outflow": ("1", "cumulative water that left: vapour and droplets through the top, droplets into the water"),
+    "water_outflow": ("1", "cumulative water that left: vapour and droplets through the open top or sides, droplets into the water"),
     "water_budget_error": ("1", "relative water budget error (vapour + steam - initial - emitted + outflow) / (initial + emitted)"),
     "particle_count": ("1", "number of live steam droplets"),
     "kinetic_energy": ("1", "kinetic energy 1/2 sum of face velocity^2 h^3 (grid units, unit density)"),
@@ -237,15 +237,24 @@ def surface_vapor_flux(w, qv, T, D_0, h, dt):
 
 
 @jit
-def top_vapor_outflow(w, qv, h, dt):
-    """Net vapour carried through the open top in one step: sum w qv_top h^2 dt.
+def vapor_outflow(u, v, w, qv, h, dt, bs, bt):
+    """Net vapour carried out of the air column (k >= 1) through open boundaries in one step.
 
-    Air leaving takes the top layer's vapour; air entering brings the same value, since
-    a back-trace clipped at the top samples the top layer (zero gradient).
+    The open top: sum w qv_top h^2 dt; open sides (``bs`` = 2): the outward face velocity
+    times the boundary cell's qv, likewise.  Air leaving takes the boundary cell's vapour;
+    air entering brings the same value, since a back-trace clipped at an open boundary
+    samples the boundary cell (zero gradient).  Walls and periodic sides carry nothing out.
     """
     nz, ny, nx = qv.shape
     s = 0.0
-    for j in range(ny):
-        for i in range(nx):
-            s += w[nz, j, i] * qv[nz - 1, j, i]
+    if bt == 2:
+        for j in range(ny):
+            for i in range(nx):
+                s += w[nz, j, i] * qv[nz - 1, j, i]
+    if bs == 2:
+        for k in range(1, nz):
+            for j in range(ny):
+                s += u[k, j, nx] * qv[k, j, nx - 1] - u[k, j, 0] * qv[k, j, 0]
+            for i in range(nx):
+                s += v[k, ny, i] * qv[k, ny - 1, i] - v[k, 0, i] * qv[k, 0, i]
     return s * h * h * dt

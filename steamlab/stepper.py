@@ -3,10 +3,10 @@
 1. deposit       droplets to the grid: steam = sum of droplet masses / h^3 per cell
 2. phase_change  C_s of (2.8)-(2.9); droplets spawned or evaporated; T += Q C_s, qv -= C_s
 3. velocity      forces (buoyancy / rho, external force / rho, vorticity confinement),
-                 self-advection, pressure projection
+                 self-advection, viscosity (scene.nu > 0), pressure projection
 4. scalars       advection of T and qv, diffusion (D_t; D_v = D_0 T), surface reset
 5. drag          droplet velocity by drag toward the air and gravity (2.10)
-6. motion        droplet positions; leavers through the top or into the water removed
+6. motion        droplet positions; leavers through open boundaries or into the water removed
 
 A term switched off in the scene is not in the stage lists at all, so it costs nothing.
 """
@@ -67,11 +67,12 @@ class Stepper:
         if terms.buoyancy and scene.k_b != 0.0:
             self.forces.append(Buoyancy(scene.k_b, scene.T_a, scene.rho))
         if terms.external_force and any(c != 0.0 for c in scene.wind):
-            self.forces.append(ExternalForce(scene.wind, scene.rho))
+            self.forces.append(ExternalForce(scene.wind, scene.rho, grid))
         if terms.confinement and scene.epsilon > 0.0:
             self.forces.append(VorticityConfinement(grid, scene.epsilon, state.dtype))
         self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
         self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
+        self.nu = float(scene.nu) if terms.viscosity else 0.0  # MODEL.md decision 10: off unless nu > 0
         self.D_coeff = grid.zeros("c", state.dtype) if self.diffuse_v else None
         self.gravity = tuple(float(g) for g in scene.gravity)
         self.particles = bool(terms.particles)
@@ -115,11 +116,16 @@ class Stepper:
             f.apply(s, dt)
         self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
         s.swap_velocity()
+        if self.nu > 0.0:  # viscosity by the run's diffusion plugin: no-slip walls, periodic wrap, open zero-gradient
+            for c in "uvw":
+                st = self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), loc=c)
+                rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
+            s.swap_velocity()
         rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p)
         t3 = time.perf_counter()
         sec["velocity"] = t3 - t2
 
-        rep.vapor_out = dg.top_vapor_outflow(s.w, s.qv, g.h, dt)
+        rep.vapor_out = dg.vapor_outflow(s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2])
         rep.surface_flux = dg.surface_vapor_flux(s.w, s.qv, s.T, self.scene.D_0 if self.diffuse_v else 0.0, g.h, dt)
         self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b)
         s.swap_scalar("T")

@@ -12,15 +12,15 @@ from dataclasses import dataclass
 from numba import prange
 
 from steamlab.drag.exponential import check_drag_args
-from steamlab.kernels.interp import sample_velocity
+from steamlab.kernels.interp import periodic_mask, sample_velocity
 from steamlab.kernels.jit import jit
 from steamlab.registry import register
 
 
 @jit(parallel=True)
-def _explicit_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz):
+def _explicit_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz, per):
     for p in prange(n):
-        ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h)
+        ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h, per)
         rx = vx[p] - ax
         ry = vy[p] - ay
         rz = vz[p] - az
@@ -70,4 +70,5 @@ class ExplicitDrag:
         gx, gy, gz = gravity
         d = droplets
         _explicit_kernel(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, u, v, w, 1.0 / grid.h,
-                         float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz))
+                         float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz),
+                         periodic_mask(grid.codes))

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from numba import prange
 
-from steamlab.kernels.interp import sample_velocity
+from steamlab.kernels.interp import periodic_mask, sample_velocity
 from steamlab.kernels.jit import jit
 from steamlab.registry import register
 
@@ -34,9 +34,9 @@ def drag_rate(rx, ry, rz, C_D, beta):
 
 
 @jit(parallel=True)
-def _exponential_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz):
+def _exponential_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz, per):
     for p in prange(n):
-        ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h)
+        ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h, per)
         rx = vx[p] - ax
         ry = vy[p] - ay
         rz = vz[p] - az
@@ -84,4 +84,5 @@ class ExponentialDrag:
         gx, gy, gz = gravity
         d = droplets
         _exponential_kernel(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, u, v, w, 1.0 / grid.h,
-                            float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz))
+                            float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz),
+                            periodic_mask(grid.codes))

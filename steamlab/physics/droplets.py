@@ -28,7 +28,7 @@ import numpy as np
 from numba import prange
 
 from steamlab.grid import MacGrid
-from steamlab.kernels.interp import sample_velocity
+from steamlab.kernels.interp import periodic_mask, sample_velocity
 from steamlab.kernels.jit import jit
 from steamlab.physics.rng import uniform
 from steamlab.physics.saturation import saturation_density
@@ -53,7 +53,8 @@ class PhaseStats:
 
 @dataclass
 class MotionStats:
-    """One motion stage: mass and count of droplets that left through the top or fell into the water."""
+    """One motion stage: mass and count of droplets that left through an open top or side
+    (``top_*``) or fell into the water (``water_*``)."""
 
     top_mass: float = 0.0
     top_count: int = 0
@@ -231,7 +232,7 @@ def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count
 
 @jit(parallel=True)
 def _phase_spawn(T, qv, steam, u, v, w, x, y, z, vx, vy, vz, m, n0, spawn_start, granted,
-                 Q, pm, h, vol, seed, step):
+                 Q, pm, h, vol, seed, step, per):
     """Write each cell's new droplets into its slot range; update qv, T and steam with their mass."""
     nz, ny, nx = T.shape
     inv_h = 1.0 / h
@@ -248,7 +249,7 @@ def _phase_spawn(T, qv, steam, u, v, w, x, y, z, vx, vy, vz, m, n0, spawn_start,
             px = (i + uniform(seed, step, c, 3 * s + 1)) * h
             py = (j + uniform(seed, step, c, 3 * s + 2)) * h
             pz = (k + uniform(seed, step, c, 3 * s + 3)) * h
-            ax, ay, az = sample_velocity(u, v, w, px, py, pz, inv_h)
+            ax, ay, az = sample_velocity(u, v, w, px, py, pz, inv_h, per)
             x[p] = px
             y[p] = py
             z[p] = pz
@@ -262,32 +263,48 @@ def _phase_spawn(T, qv, steam, u, v, w, x, y, z, vx, vy, vz, m, n0, spawn_start,
         steam[k, j, i] += r
 
 
+@jit(inline="always")
+def _side(px, vx, L, code):
+    """One horizontal coordinate after a move: (position, velocity, left).
+
+    Wall: reflected inside [0, L], normal velocity 0.  Periodic: wrapped into [0, L).
+    Open: ``left`` when outside.
+    """
+    if code == 1:
+        if px < 0.0 or px >= L:
+            px = px - L * math.floor(px / L)
+            if px >= L:
+                px = 0.0
+        return px, vx, False
+    if px < 0.0 or px > L:
+        if code == 2:
+            return px, vx, True
+        px = -px if px < 0.0 else 2.0 * L - px
+        vx = 0.0
+        px = min(max(px, 0.0), L)  # a step longer than the box overshoots the reflection
+    return px, vx, False
+
+
 @jit(parallel=True)
-def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, fate):
-    """Position += velocity dt; reflect at the side walls (normal velocity -> 0); mark top (1) / water (2) leavers."""
+def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate):
+    """Position += velocity dt, then the boundaries (``bs`` side code, ``bt`` top code):
+    walls reflect (normal velocity -> 0), periodic sides wrap; fate 1 marks droplets that
+    left through an open top or side, 2 those that fell into the water, 0 the rest."""
     for p in prange(n):
-        px = x[p] + vx[p] * dt
-        py = y[p] + vy[p] * dt
+        px, vxp, out_x = _side(x[p] + vx[p] * dt, vx[p], Lx, bs)
+        py, vyp, out_y = _side(y[p] + vy[p] * dt, vy[p], Ly, bs)
         pz = z[p] + vz[p] * dt
-        if px < 0.0:
-            px = -px
-            vx[p] = 0.0
-        elif px > Lx:
-            px = 2.0 * Lx - px
-            vx[p] = 0.0
-        if py < 0.0:
-            py = -py
-            vy[p] = 0.0
-        elif py > Ly:
-            py = 2.0 * Ly - py
-            vy[p] = 0.0
-        # a step longer than the box overshoots the reflection: clamp
-        px = min(max(px, 0.0), Lx)
-        py = min(max(py, 0.0), Ly)
+        vzp = vz[p]
+        if pz > Lz and bt == 0:
+            pz = max(2.0 * Lz - pz, 0.0)
+            vzp = 0.0
         x[p] = px
         y[p] = py
         z[p] = pz
-        if pz >= Lz:
+        vx[p] = vxp
+        vy[p] = vyp
+        vz[p] = vzp
+        if out_x or out_y or (pz >= Lz and bt == 2):
             fate[p] = 1
         elif pz < 0.0:
             fate[p] = 2
@@ -414,20 +431,24 @@ class DropletPhysics:
             self.evap_mass, self.died, self.spawn_start, self.granted)
         if n_spawn > 0:
             _phase_spawn(T, qv, steam, u, v, w, d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, n0,
-                         self.spawn_start, self.granted, self.Q, pm, g.h, vol, self.seed, int(step))
+                         self.spawn_start, self.granted, self.Q, pm, g.h, vol, self.seed, int(step),
+                         periodic_mask(g.codes))
         d.n = int(n0 + n_spawn)
         return PhaseStats(condensed_mass=n_spawn * pm, evaporated_mass=float(evaporated),
                           spawned=int(n_spawn), removed=int(n_died), capped_mass=n_capped * pm)
 
     def move(self, dt: float) -> MotionStats:
-        """Stage 6: position += velocity dt; remove droplets leaving the top or falling below z = 0.
+        """Stage 6: position += velocity dt; remove droplets leaving through an open top or side
+        (``top_mass``, ``top_count``) or falling below z = 0 (``water_*``).
 
-        Side walls reflect the position back inside [0, L] and zero the normal velocity.
+        Walls reflect the position back inside [0, L] and zero the normal velocity;
+        periodic sides wrap it.
         """
         d, g = self.droplets, self.grid
         self._sorted_n = -1
         Lx, Ly, Lz = g.extent
-        _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, self.fate)
+        bs, _by, bt = g.codes
+        _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate)
         n, top_mass, top_count, water_mass, water_count = _compact_leavers(
             d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, self.fate)
         d.n = int(n)

@@ -7,7 +7,9 @@
   f_conf = epsilon h (N x omega), computed at cell centres and averaged onto faces.
 
 All in grid units; each term is a separate object so a scene that switches one off
-does not pay for it.
+does not pay for it.  Across periodic sides (``px``, ``py`` flags) the differences and
+the face averages wrap, and the seam face (first = last) gets its force; wall and open
+boundary faces are left to the projection.
 """
 from __future__ import annotations
 
@@ -48,16 +50,21 @@ class Buoyancy:
 
 
 @jit(parallel=True)
-def _external(u, v, w, fx, fy, fz, dt):
+def _external(u, v, w, fx, fy, fz, dt, px, py):
     nz, ny, nx = u.shape[0], u.shape[1], u.shape[2] - 1
     for k in prange(nz):
         for j in range(ny):
-            for i in range(1, nx):
+            for i in range(0 if px else 1, nx):
                 u[k, j, i] += dt * fx
+            if px:
+                u[k, j, nx] = u[k, j, 0]
     for k in prange(nz):
-        for j in range(1, ny):
+        for j in range(0 if py else 1, ny):
             for i in range(nx):
                 v[k, j, i] += dt * fy
+        if py:
+            for i in range(nx):
+                v[k, ny, i] = v[k, 0, i]
     for k in prange(1, nz + 1):
         for j in range(ny):
             for i in range(nx):
@@ -67,12 +74,13 @@ def _external(u, v, w, fx, fy, fz, dt):
 class ExternalForce:
     """A constant acceleration f / rho on every non-wall face (wind, MODEL.md (2.2))."""
 
-    def __init__(self, force, rho: float):
+    def __init__(self, force, rho: float, grid: MacGrid | None = None):
         self.f = tuple(float(c) / rho for c in force)
+        self.per = (grid.sides == "periodic") if grid is not None else False
 
     def apply(self, state, dt: float) -> None:
         fx, fy, fz = self.f
-        _external(state.u, state.v, state.w, fx, fy, fz, dt)
+        _external(state.u, state.v, state.w, fx, fy, fz, dt, self.per, self.per)
 
 
 @jit(parallel=True)
@@ -87,19 +95,24 @@ def _centre_velocity(u, v, w, cx, cy, cz):
 
 
 @jit
-def _d(a, k, j, i, axis, inv_h):
-    """Central difference of a along axis at cell (k,j,i), one-sided at the array ends."""
+def _d(a, k, j, i, axis, inv_h, px, py):
+    """Central difference of a along axis at cell (k,j,i); one-sided at the array ends, wrapped
+    along periodic axes (``px``, ``py``)."""
     nz, ny, nx = a.shape
     k = np.int64(k)  # a prange index may be unsigned; keep index arithmetic integral
     j = np.int64(j)
     i = np.int64(i)
     if axis == 0:
+        if px and nx > 2:
+            return (a[k, j, (i + 1) % nx] - a[k, j, (i - 1) % nx]) * inv_h * 0.5
         lo = i - 1 if i > 0 else i
         hi = i + 1 if i < nx - 1 else i
         if hi == lo:
             return 0.0
         return (a[k, j, hi] - a[k, j, lo]) * inv_h / (hi - lo)
     if axis == 1:
+        if py and ny > 2:
+            return (a[k, (j + 1) % ny, i] - a[k, (j - 1) % ny, i]) * inv_h * 0.5
         lo = j - 1 if j > 0 else j
         hi = j + 1 if j < ny - 1 else j
         if hi == lo:
@@ -113,14 +126,14 @@ def _d(a, k, j, i, axis, inv_h):
 
 
 @jit(parallel=True)
-def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h):
+def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py):
     nz, ny, nx = cx.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
-                a = _d(cz, k, j, i, 1, inv_h) - _d(cy, k, j, i, 2, inv_h)
-                b = _d(cx, k, j, i, 2, inv_h) - _d(cz, k, j, i, 0, inv_h)
-                c = _d(cy, k, j, i, 0, inv_h) - _d(cx, k, j, i, 1, inv_h)
+                a = _d(cz, k, j, i, 1, inv_h, px, py) - _d(cy, k, j, i, 2, inv_h, px, py)
+                b = _d(cx, k, j, i, 2, inv_h, px, py) - _d(cz, k, j, i, 0, inv_h, px, py)
+                c = _d(cy, k, j, i, 0, inv_h, px, py) - _d(cx, k, j, i, 1, inv_h, px, py)
                 ox[k, j, i] = a
                 oy[k, j, i] = b
                 oz[k, j, i] = c
@@ -128,14 +141,14 @@ def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h):
 
 
 @jit(parallel=True)
-def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h):
+def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py):
     nz, ny, nx = mag.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
-                ex = _d(mag, k, j, i, 0, inv_h)
-                ey = _d(mag, k, j, i, 1, inv_h)
-                ez = _d(mag, k, j, i, 2, inv_h)
+                ex = _d(mag, k, j, i, 0, inv_h, px, py)
+                ey = _d(mag, k, j, i, 1, inv_h, px, py)
+                ez = _d(mag, k, j, i, 2, inv_h, px, py)
                 norm = np.sqrt(ex * ex + ey * ey + ez * ez)
                 if norm > 1e-30:
                     ex /= norm
@@ -154,16 +167,23 @@ def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h):
 
 
 @jit(parallel=True)
-def _faces_from_centres(u, v, w, fx, fy, fz, dt):
+def _faces_from_centres(u, v, w, fx, fy, fz, dt, px, py):
     nz, ny, nx = fx.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(1, nx):
                 u[k, j, i] += dt * 0.5 * (fx[k, j, i - 1] + fx[k, j, i])
+            if px:
+                u[k, j, 0] += dt * 0.5 * (fx[k, j, nx - 1] + fx[k, j, 0])
+                u[k, j, nx] = u[k, j, 0]
     for k in prange(nz):
         for j in range(1, ny):
             for i in range(nx):
                 v[k, j, i] += dt * 0.5 * (fy[k, j - 1, i] + fy[k, j, i])
+        if py:
+            for i in range(nx):
+                v[k, 0, i] += dt * 0.5 * (fy[k, ny - 1, i] + fy[k, 0, i])
+                v[k, ny, i] = v[k, 0, i]
     for k in prange(1, nz + 1):
         for j in range(ny):
             for i in range(nx):
@@ -181,11 +201,13 @@ class VorticityConfinement:
             raise ValueError(f"scene.epsilon (vorticity confinement) must be >= 0, got {epsilon}")
         self.eps_h = epsilon * grid.h
         self.inv_h = 1.0 / grid.h
+        self.per = grid.sides == "periodic"
         self.work = [np.zeros(grid.shape, dtype=dtype) for _ in range(10)]
 
     def apply(self, state, dt: float) -> None:
         cx, cy, cz, ox, oy, oz, mag, fx, fy, fz = self.work
         _centre_velocity(state.u, state.v, state.w, cx, cy, cz)
-        _vorticity(cx, cy, cz, ox, oy, oz, mag, self.inv_h)
-        _confinement_force(ox, oy, oz, mag, fx, fy, fz, self.eps_h, self.inv_h)
-        _faces_from_centres(state.u, state.v, state.w, fx, fy, fz, dt)
+        per = self.per
+        _vorticity(cx, cy, cz, ox, oy, oz, mag, self.inv_h, per, per)
+        _confinement_force(ox, oy, oz, mag, fx, fy, fz, self.eps_h, self.inv_h, per, per)
+        _faces_from_centres(state.u, state.v, state.w, fx, fy, fz, dt, per, per)

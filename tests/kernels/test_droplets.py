@@ -114,3 +114,55 @@ def test_phase_change_compaction_preserves_order():
     where = {x: p for p, x in enumerate(tag)}
     survivors = np.array([where[x] for x in d.x[: d.n]])
     assert np.all(np.diff(survivors) > 0)
+
+
+def _moving(sides, top="open", n=2000, seed=5):
+    rng = np.random.default_rng(seed)
+    g = MacGrid(5, 4, 6, h=0.5, sides=sides, top=top)
+    d = Droplets(2 * n)
+    Lx, Ly, Lz = g.extent
+    d.x[:n], d.y[:n], d.z[:n] = rng.uniform(0, Lx, n), rng.uniform(0, Ly, n), rng.uniform(0.2 * Lz, 0.8 * Lz, n)
+    d.vx[:n], d.vy[:n], d.vz[:n] = rng.normal(0, 3.0, (3, n))
+    d.m[:n] = rng.uniform(0.1, 1.0, n)
+    d.n = n
+    ph = DropletPhysics(g, d, alpha=1.0, S_a=1.0, S_b=1.0, S_s=1.0, Q=1.0, particle_mass=0.1, seed=0)
+    return g, d, ph
+
+
+def test_periodic_sides_wrap_positions_and_keep_velocities():
+    g, d, ph = _moving("periodic", top="wall")
+    Lx, Ly, Lz = g.extent
+    n, dt = d.n, 0.7
+    x0, y0, z0 = d.x[:n].copy(), d.y[:n].copy(), d.z[:n].copy()
+    vx0, vy0, vz0 = d.vx[:n].copy(), d.vy[:n].copy(), d.vz[:n].copy()
+    mass = d.m[:n].sum()
+    st = ph.move(dt)
+    fell = z0 + dt * vz0 < 0
+    survivors = np.flatnonzero(~fell)
+    # a wall top reflects, so nothing leaves upward; falling droplets still reach the water
+    assert st.top_count == 0 and st.water_count == fell.sum() > 0 and d.n == survivors.size
+    assert np.isclose(d.m[: d.n].sum() + st.water_mass, mass)
+    assert np.all((0 <= d.x[: d.n]) & (d.x[: d.n] < Lx) & (0 <= d.y[: d.n]) & (d.y[: d.n] < Ly))
+    assert np.all(d.z[: d.n] <= Lz)
+    crossed = (x0 + dt * vx0 < 0) | (x0 + dt * vx0 >= Lx)
+    assert crossed[survivors].sum() > 100
+    np.testing.assert_allclose(d.x[: d.n], np.mod(x0[survivors] + dt * vx0[survivors], Lx), atol=1e-12)
+    np.testing.assert_allclose(d.y[: d.n], np.mod(y0[survivors] + dt * vy0[survivors], Ly), atol=1e-12)
+    assert np.array_equal(d.vx[: d.n], vx0[survivors]) and np.array_equal(d.vy[: d.n], vy0[survivors])
+
+
+def test_open_sides_let_droplets_leave_and_count_them():
+    g, d, ph = _moving("open")
+    Lx, Ly, Lz = g.extent
+    n = d.n
+    xn = d.x[:n] + 0.7 * d.vx[:n]
+    yn = d.y[:n] + 0.7 * d.vy[:n]
+    zn = d.z[:n] + 0.7 * d.vz[:n]
+    left = (xn < 0) | (xn > Lx) | (yn < 0) | (yn > Ly) | (zn >= Lz)
+    fell = ~left & (zn < 0)
+    m0 = d.m[:n].copy()
+    st = ph.move(0.7)
+    assert st.top_count == left.sum() > 100
+    assert st.water_count == fell.sum()
+    assert np.isclose(st.top_mass, m0[left].sum()) and np.isclose(st.water_mass, m0[fell].sum())
+    assert d.n == n - left.sum() - fell.sum()
