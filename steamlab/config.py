@@ -49,6 +49,7 @@ class TermsConfig:
     latent_heat: bool = True
     diffuse_temperature: bool = True
     diffuse_vapor: bool = True
+    viscosity: bool = True  # acts only where scene.nu > 0
     particles: bool = True
 
 
@@ -76,6 +77,7 @@ class SceneConfig:
     D_0: float = 0.0
     D_t: float = 0.0
     epsilon: float = 0.0
+    nu: float = 0.0  # kinematic viscosity (h^2/time); 0: inviscid, as in the thesis (MODEL.md decision 10)
     particle_mass: float = 0.01
     max_particles: int = 500_000
     gravity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -164,6 +166,7 @@ def validate(cfg) -> None:
         _need(getattr(s, key) >= 0, f"scene.{key}", getattr(s, key), "a value >= 0")
     _need(s.qv_bottom + min(s.qv_bottom_noise, 0.0) >= 0, "scene.qv_bottom_noise", s.qv_bottom_noise,
           "qv_bottom + qv_bottom_noise * n must stay >= 0 for n in [0, 1]")
+    _need(s.nu >= 0 and math.isfinite(s.nu), "scene.nu", s.nu, "a finite kinematic viscosity >= 0 (0: off)")
     _need(s.particle_mass > 0, "scene.particle_mass", s.particle_mass, "a droplet mass > 0")
     _need(s.max_particles >= 0, "scene.max_particles", s.max_particles, "an integer >= 0")
     _need(len(s.gravity) == 3, "scene.gravity", list(s.gravity), "a 3-vector [gx, gy, gz]")
