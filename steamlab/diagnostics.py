@@ -47,6 +47,7 @@ NAMES = {
     "divergence_max": ("1 / time", "maximum |div v| after the projection"),
     "pressure_iterations": ("1", "iterations of the pressure solver"),
     "pressure_residual": ("1", "relative residual of the pressure solve"),
+    "pressure_converged": ("1", "1 if the pressure solve reached its tolerance, else 0"),
     "plume_asymmetry": ("1", "offset of the horizontal steam centroid from the domain centre, in domain widths"),
     "steam_radius": ("1", "steam-weighted mean horizontal distance from the centre axis, in domain widths (uniform: 0.383)"),
     "circulation_index": ("1", "share of horizontal kinetic energy in the layer-mean (k_h = 0) flow"),
