@@ -75,6 +75,11 @@ class Stepper:
         self.nu = float(scene.nu) if terms.viscosity else 0.0  # MODEL.md decision 10: off unless nu > 0
         self.D_coeff = grid.zeros("c", state.dtype) if self.diffuse_v else None
         self.gravity = tuple(float(g) for g in scene.gravity)
+        # through open sides the room's air comes in (only then is the keyword passed, so
+        # schemes that know no inflow still run every other box)
+        open_sides = grid.sides == "open"
+        self.inflow_T = {"inflow": float(scene.T_a)} if open_sides else {}
+        self.inflow_qv = {"inflow": float(scene.qv_ambient)} if open_sides else {}
         self.particles = bool(terms.particles)
         self.droplet_physics = None
         if self.particles:
@@ -127,9 +132,9 @@ class Stepper:
 
         rep.vapor_out = dg.vapor_outflow(s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2])
         rep.surface_flux = dg.surface_vapor_flux(s.w, s.qv, s.T, self.scene.D_0 if self.diffuse_v else 0.0, g.h, dt)
-        self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b)
+        self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b, **self.inflow_T)
         s.swap_scalar("T")
-        self.advection.advect_scalar(g, s.qv, s.u, s.v, s.w, dt, s.qv_b)
+        self.advection.advect_scalar(g, s.qv, s.u, s.v, s.w, dt, s.qv_b, **self.inflow_qv)
         s.swap_scalar("qv")
         if self.diffuse_v:  # D_v = D_0 T from the advected temperature, before T diffuses
             _scaled(self.D_coeff, s.T, self.scene.D_0)

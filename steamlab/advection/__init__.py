@@ -4,8 +4,10 @@ Interface (read-only inputs, explicit outputs, no allocation per call)::
 
     class Advector:
         def __init__(self, params, **context): ...
-        def advect_scalar(self, grid, q, u, v, w, dt, out) -> None
-            # out = q carried by the face velocity (u, v, w) over dt (cell-centred q)
+        def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None
+            # out = q carried by the face velocity (u, v, w) over dt (cell-centred q);
+            # inflow: the value entering through open sides (the stepper passes the
+            # room's T_a and qv_ambient when grid.sides == "open"; None: zero gradient)
         def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None
             # self-advection of the MAC velocity over dt
 

@@ -16,7 +16,8 @@ from .semi_lagrangian import BACKTRACES, _check
 class CorrectedScheme:
     """Base: ``_step(q, off, u, v, w, s, box, out)`` is the scheme; this class does checks and buffers.
 
-    ``box`` = (nx, ny, nz, per): the domain in cells and the periodic-axes mask.
+    ``box`` = (nx, ny, nz, per, opn, inflow): the domain in cells, the periodic-axes mask and
+    the open-side inflow (kernels/backtrace.py).
     """
 
     revert = 1
@@ -40,21 +41,27 @@ class CorrectedScheme:
         return self._scratch[shape]
 
     def _sl(self, q, off, u, v, w, s, box, out):
-        advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2, out, box[3])
+        # the room's air enters on forward passes only; a reverse pass (s < 0) back-traces
+        # downstream, where an open side is an outflow (zero gradient)
+        advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2, out, box[3],
+                      box[4] if s > 0 else 0, box[5])
 
     def _limit(self, q, off, u, v, w, s, box, candidate, fallback, out):
         limit_to_departure(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2,
-                           candidate, fallback, self.revert, out, box[3])
+                           candidate, fallback, self.revert, out, box[3], box[4])
 
-    def _run(self, grid, q, off, u, v, w, dt, out):
-        box = (float(grid.nx), float(grid.ny), float(grid.nz), periodic_mask(grid.codes))
+    def _run(self, grid, q, off, u, v, w, dt, out, inflow=None):
+        opn = int(inflow is not None and grid.sides == "open")
+        box = (float(grid.nx), float(grid.ny), float(grid.nz), periodic_mask(grid.codes), opn,
+               float(inflow) if opn else 0.0)
         self._step(q, off, u, v, w, float(dt) / grid.h, box, out)
 
-    def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
-        """out = cell-centred q carried by the face velocity (u, v, w) over dt."""
+    def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:
+        """out = cell-centred q carried by the face velocity (u, v, w) over dt; ``inflow``: the value
+        air brings in through open sides (None: zero gradient)."""
         _check("q", q, grid.shape)
         _check("out", out, grid.shape, q, u, v, w)
-        self._run(grid, q, OFF_C, u, v, w, dt, out)
+        self._run(grid, q, OFF_C, u, v, w, dt, out, inflow)
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Self-advection of the MAC velocity: each component by the velocity at the start of the step."""

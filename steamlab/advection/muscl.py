@@ -59,9 +59,10 @@ def _ix(a, n, periodic):
 
 
 @jit(parallel=True)
-def _rhs(q, u, v, w, inv_h, bx, by, out):
+def _rhs(q, u, v, w, inv_h, bx, by, opn, inflow, out):
     """out = -div(u q) per cell (1/time units of q), upwind-MUSCL fluxes; boundaries by kind
-    (``bx``, ``by`` side codes; walls closed, periodic wrapped, open and the top zero-gradient)."""
+    (``bx``, ``by`` side codes; walls closed, periodic wrapped, open and the top zero-gradient,
+    except that with ``opn`` air entering through an open side brings ``inflow``)."""
     nz, ny, nx = q.shape
     px = bx == 1
     py = by == 1
@@ -78,7 +79,8 @@ def _rhs(q, u, v, w, inv_h, bx, by, out):
                         qf = _face(q[k, j, _ix(f - 2, nx, px)], q[k, j, _ix(f - 1, nx, px)], q[k, j, _ix(f, nx, px)],
                                    q[k, j, _ix(f + 1, nx, px)], vel)
                     elif bx == 2:
-                        qf = q[k, j, 0] if f == 0 else q[k, j, nx - 1]
+                        entering = (vel > 0.0) == (f == 0)
+                        qf = inflow if (opn and entering) else (q[k, j, 0] if f == 0 else q[k, j, nx - 1])
                     else:
                         continue
                     net += (vel * qf) * (1.0 if side == 1 else -1.0)
@@ -91,7 +93,8 @@ def _rhs(q, u, v, w, inv_h, bx, by, out):
                         qf = _face(q[k, _ix(f - 2, ny, py), i], q[k, _ix(f - 1, ny, py), i], q[k, _ix(f, ny, py), i],
                                    q[k, _ix(f + 1, ny, py), i], vel)
                     elif by == 2:
-                        qf = q[k, 0, i] if f == 0 else q[k, ny - 1, i]
+                        entering = (vel > 0.0) == (f == 0)
+                        qf = inflow if (opn and entering) else (q[k, 0, i] if f == 0 else q[k, ny - 1, i])
                     else:
                         continue
                     net += (vel * qf) * (1.0 if side == 1 else -1.0)
@@ -165,8 +168,9 @@ class Muscl:
                              "lower run.dt or raise advection.max_substeps")
         return n
 
-    def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
-        """out = q after dt of dq/dt + div(u q) = 0 (conservative, sub-stepped)."""
+    def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:
+        """out = q after dt of dq/dt + div(u q) = 0 (conservative, sub-stepped); ``inflow``: the
+        value air brings in through open sides (None: zero gradient)."""
         _check("q", q, grid.shape)
         _check("out", out, grid.shape, q, u, v, w)
         if self._shape != grid.shape:
@@ -178,11 +182,13 @@ class Muscl:
         h = dt / n
         inv_h = 1.0 / grid.h
         bx, by, _bt = grid.codes
+        opn = inflow is not None and bx == 2
+        inflow_v = float(inflow) if opn else 0.0
         self.cur[...] = q
         for _ in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
-            _rhs(self.cur, u, v, w, inv_h, bx, by, self.k1)
+            _rhs(self.cur, u, v, w, inv_h, bx, by, opn, inflow_v, self.k1)
             _combine(1.0, self.cur, h, self.k1, 0.0, self.k1, self.q1)
-            _rhs(self.q1, u, v, w, inv_h, bx, by, self.k1)
+            _rhs(self.q1, u, v, w, inv_h, bx, by, opn, inflow_v, self.k1)
             _combine(0.5, self.cur, 0.5, self.q1, 0.5 * h, self.k1, self.cur)
         out[...] = self.cur
 

@@ -67,10 +67,12 @@ class SemiLagrangian:
         self._kernel = _advect_cubic if params.interpolation == "monotone_cubic" else _advect_linear
         self._rk2 = int(params.backtrace == "rk2")
 
-    def _run(self, grid, q, off, u, v, w, dt, out) -> None:
+    def _run(self, grid, q, off, u, v, w, dt, out, inflow=None) -> None:
+        opn = int(inflow is not None and grid.sides == "open")
         self._kernel(
             q, off[0], off[1], off[2], u, v, w, float(dt) / grid.h,
             float(grid.nx), float(grid.ny), float(grid.nz), self._rk2, out, periodic_mask(grid.codes),
+            opn, float(inflow) if opn else 0.0,
         )
 
     def _check_velocity(self, grid, u, v, w) -> None:
@@ -78,12 +80,13 @@ class SemiLagrangian:
         _check("v", v, grid.shape_v)
         _check("w", w, grid.shape_w)
 
-    def advect_scalar(self, grid, q, u, v, w, dt, out) -> None:
-        """out = cell-centred q carried by the face velocity (u, v, w) over the time step dt."""
+    def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:
+        """out = cell-centred q carried by the face velocity (u, v, w) over the time step dt;
+        ``inflow``: the value air brings in through open sides (None: zero gradient)."""
         self._check_velocity(grid, u, v, w)
         _check("q", q, grid.shape)
         _check("out", out, grid.shape, q, u, v, w)
-        self._run(grid, q, _OFF_C, u, v, w, dt, out)
+        self._run(grid, q, _OFF_C, u, v, w, dt, out, inflow)
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Self-advection of the MAC velocity over dt: each component back-traced from its own faces."""

@@ -4,7 +4,9 @@ Positions are in cells (physical position / h) so that dt = 0 or zero velocity l
 exactly on the samples.  A sample at index (i, j, k) of a field with offsets
 (ox, oy, oz) sits at (i + ox, j + oy, k + oz); departure points are clipped to the
 domain box [0, nx] x [0, ny] x [0, nz] except along periodic axes (``per``, as in
-:mod:`steamlab.kernels.interp`), where the samplers wrap them.
+:mod:`steamlab.kernels.interp`), where the samplers wrap them.  With ``opn`` = 1 (open
+sides) a sample whose departure point lies beyond a side takes the value ``inflow``
+(the room's air entering), instead of the clipped boundary value (zero gradient).
 """
 from __future__ import annotations
 
@@ -32,55 +34,71 @@ def clip(x, hi):
 
 @jit
 def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2, per=0):
-    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box (not along periodic axes)."""
+    """Departure point (cells) of the sample at (x, y, z), clipped to the domain box (not along
+    periodic axes), and whether it lay beyond a side (x or y outside the box) before clipping."""
     vx, vy, vz = sample_velocity(u, v, w, x, y, z, 1.0, per)
     if rk2:
         vx, vy, vz = sample_velocity(u, v, w, x - 0.5 * s * vx, y - 0.5 * s * vy, z - 0.5 * s * vz, 1.0, per)
-    xd = x - s * vx if per & 1 else clip(x - s * vx, lx)
-    yd = y - s * vy if per & 2 else clip(y - s * vy, ly)
-    return xd, yd, clip(z - s * vz, lz)
+    xr = x - s * vx
+    yr = y - s * vy
+    beyond = xr < 0.0 or xr > lx or yr < 0.0 or yr > ly
+    xd = xr if per & 1 else clip(xr, lx)
+    yd = yr if per & 2 else clip(yr, ly)
+    return xd, yd, clip(z - s * vz, lz), beyond
 
 
 # Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
 @jit(parallel=True)
-def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0):
+def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0, inflow=0.0):
     """out[k, j, i] = q (trilinear) at the departure point of sample (i + ox, j + oy, k + oz).
 
     Positions in cells: ``s`` = dt / h turns a velocity into a displacement in cells;
-    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag; ``per`` the periodic axes.
+    (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag; ``per`` the periodic axes;
+    ``opn``, ``inflow`` the open-side inflow (module docstring).
     """
     nk, nj, ni = out.shape
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
-                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
-                out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0, per)
+                xd, yd, zd, beyond = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                if opn and beyond:
+                    out[k, j, i] = inflow
+                else:
+                    out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0, per)
 
 
 @jit(parallel=True)
-def advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0):
+def advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0, inflow=0.0):
     """As :func:`advect_linear`, with the limited tricubic interpolation."""
     nk, nj, ni = out.shape
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
-                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
-                out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0, per)
+                xd, yd, zd, beyond = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                if opn and beyond:
+                    out[k, j, i] = inflow
+                else:
+                    out[k, j, i] = sample_monotone_cubic(q, ox, oy, oz, xd, yd, zd, 1.0, per)
 
 
 @jit(parallel=True)
-def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out, per=0):
+def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out, per=0,
+                       opn=0):
     """Keep ``candidate`` within the extrema of the 8 samples of ``q`` around each departure point.
 
     Where it leaves that range, ``revert`` = 1 takes ``fallback`` (Selle et al. 2008's
-    return to first-order semi-Lagrangian), ``revert`` = 0 clamps it to the range.
+    return to first-order semi-Lagrangian), ``revert`` = 0 clamps it to the range.  A sample
+    whose departure point lies beyond an open side (``opn``) takes ``fallback``.
     """
     nk, nj, ni = out.shape
     nz, ny, nx = q.shape
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
-                xd, yd, zd = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                xd, yd, zd, beyond = departure(u, v, w, i + ox, j + oy, k + oz, s, lx, ly, lz, rk2, per)
+                if opn and beyond:
+                    out[k, j, i] = fallback[k, j, i]
+                    continue
                 i0, i1, _tx = axis_index(xd - ox, nx, per & 1, ox)
                 j0, j1, _ty = axis_index(yd - oy, ny, per & 2, oy)
                 k0, _tz = clamp_index(zd - oz, nz)

@@ -1,9 +1,11 @@
-"""Advection across periodic sides (grid.sides=periodic) and closed boxes.
+"""Advection across periodic sides, through open sides, and in closed boxes.
 
 Independent answers: a uniform flow of exactly one cell per step moves every sample
 by one cell, so after n steps around a periodic axis of n cells the field is back
 where it started (exactly, for the schemes that sample at the departure point); the
-flux-form scheme conserves the total in a closed box to round-off.
+flux-form scheme conserves the total in a closed box to round-off; through an open
+side the room's value comes in, so a field equal to it stays constant and a flow
+across the box replaces everything by it.
 """
 from __future__ import annotations
 
@@ -111,3 +113,36 @@ def test_every_scheme_declares_or_is_refused(name):
     else:
         with pytest.raises(ValueError, match="does not support grid.sides=periodic"):
             check_boundaries("advection", name, cls, g)
+
+
+@pytest.mark.parametrize("name", SEMI_LAGRANGIAN_FAMILY + ("muscl",))
+def test_open_sides_let_the_room_in(name):
+    g = MacGrid(10, 6, 5, sides="open")
+    adv = build("advection", cfg(name, backtrace="euler"), grid=g, dt=1.0)
+    rng = np.random.default_rng(9)
+    u, v, w = g.zeros("u"), g.zeros("v"), g.zeros("w")
+    u[...] = 1.0  # one cell per step, entering at x = 0, leaving at x = Lx
+    q = rng.random(g.shape) + 1.0
+    out = np.empty_like(q)
+    adv.advect_scalar(g, q, u, v, w, 1.0, out, inflow=0.25)
+    if name == "semi_lagrangian":  # shifts exactly; the corrected schemes differ at the outflow column
+        np.testing.assert_allclose(out[:, :, 1:], q[:, :, :-1], atol=1e-12)
+    if name != "muscl":
+        np.testing.assert_allclose(out[:, :, 0], 0.25, atol=1e-12)
+    for _ in range(4 * g.nx):
+        adv.advect_scalar(g, q, u, v, w, 1.0, out, inflow=0.25)
+        q, out = out, q
+    np.testing.assert_allclose(q, 0.25, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", SEMI_LAGRANGIAN_FAMILY + ("muscl",))
+def test_room_value_stays_constant_in_an_open_box(name):
+    g = MacGrid(12, 10, 8, sides="open")
+    rng = np.random.default_rng(10)
+    u, v, w = (rng.standard_normal(g.zeros(loc).shape) for loc in "uvw")
+    build("pressure", {"name": "fft"}, grid=g).project(g, u, v, w, 0.1, 1.0, np.zeros(g.shape))
+    adv = build("advection", cfg(name), grid=g, dt=0.3)
+    q = np.full(g.shape, 0.7)
+    out = np.empty_like(q)
+    adv.advect_scalar(g, q, u, v, w, 0.3, out, inflow=0.7)
+    np.testing.assert_allclose(out, 0.7, rtol=1e-12)
