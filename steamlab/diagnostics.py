@@ -238,13 +238,14 @@ def surface_vapor_flux(w, qv, T, D_0, h, dt):
 
 
 @jit
-def vapor_outflow(u, v, w, qv, h, dt, bs, bt):
+def vapor_outflow(u, v, w, qv, h, dt, bs, bt, q_in):
     """Net vapour carried out of the air column (k >= 1) through open boundaries in one step.
 
-    The open top: sum w qv_top h^2 dt; open sides (``bs`` = 2): the outward face velocity
-    times the boundary cell's qv, likewise.  Air leaving takes the boundary cell's vapour;
-    air entering brings the same value, since a back-trace clipped at an open boundary
-    samples the boundary cell (zero gradient).  Walls and periodic sides carry nothing out.
+    The open top: sum w qv_top h^2 dt: air leaving takes the top layer's vapour, air
+    entering brings the same value (a back-trace clipped at the top samples the top
+    layer: zero gradient).  Open sides (``bs`` = 2): the outward face velocity times the
+    boundary cell's qv where air leaves, times the room's ``q_in`` where it enters.
+    Walls and periodic sides carry nothing out.
     """
     nz, ny, nx = qv.shape
     s = 0.0
@@ -255,7 +256,13 @@ def vapor_outflow(u, v, w, qv, h, dt, bs, bt):
     if bs == 2:
         for k in range(1, nz):
             for j in range(ny):
-                s += u[k, j, nx] * qv[k, j, nx - 1] - u[k, j, 0] * qv[k, j, 0]
+                a = u[k, j, nx]
+                s += a * (qv[k, j, nx - 1] if a > 0.0 else q_in)
+                a = u[k, j, 0]
+                s -= a * (qv[k, j, 0] if a < 0.0 else q_in)
             for i in range(nx):
-                s += v[k, ny, i] * qv[k, ny - 1, i] - v[k, 0, i] * qv[k, 0, i]
+                a = v[k, ny, i]
+                s += a * (qv[k, ny - 1, i] if a > 0.0 else q_in)
+                a = v[k, 0, i]
+                s -= a * (qv[k, 0, i] if a < 0.0 else q_in)
     return s * h * h * dt

@@ -130,7 +130,8 @@ class Stepper:
         t3 = time.perf_counter()
         sec["velocity"] = t3 - t2
 
-        rep.vapor_out = dg.vapor_outflow(s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2])
+        rep.vapor_out = dg.vapor_outflow(s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2],
+                                         float(self.scene.qv_ambient))
         rep.surface_flux = dg.surface_vapor_flux(s.w, s.qv, s.T, self.scene.D_0 if self.diffuse_v else 0.0, g.h, dt)
         self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b, **self.inflow_T)
         s.swap_scalar("T")
