@@ -1,12 +1,20 @@
-"""Diffusion of cell-centred scalars (kind ``diffusion``).
+"""Diffusion of cell-centred scalars and, for viscosity, of face velocities (kind ``diffusion``).
 
 Interface::
 
     class Diffuser:
+        SIDES = ("wall", "periodic", "open"); TOPS = ("open", "wall")
         def __init__(self, params, grid=None, dt=None, **context): ...
-        def diffuse(self, grid, q, coeff, dt, out) -> SolveStats
-            # out = q after dt of dq/dt = div(coeff grad q); coeff a float or a
-            # cell-centred array (e.g. D_v = D_0 T); no flux through any boundary
+        def diffuse(self, grid, q, coeff, dt, out, bc=None, loc="c") -> SolveStats
+            # out = q after dt of dq/dt = div(coeff grad q); coeff a float or an array of
+            # q's shape (e.g. D_v = D_0 T); loc: where q lives, 'c' (cell centres) or
+            # 'u', 'v', 'w' (faces); bc: a steamlab.diffusion.bc.Boundary, by default
+            # Boundary.default(grid, loc): for a scalar no flux through walls, open sides,
+            # the top and the bottom, wrapped across periodic sides; for a velocity
+            # component the viscous conditions (no-slip walls and bottom, periodic wrap,
+            # zero gradient at open sides and an open top)
 
-Explicit and implicit schemes share this signature so that either drops in.
+Explicit and implicit schemes share this signature so that either drops in; the
+boundary conditions (zero flux, Dirichlet values on the face, periodic) and their
+meaning on cell and face arrays are in :mod:`steamlab.diffusion.bc`.
 """

@@ -1,12 +1,15 @@
 """``diffusion=implicit``: theta-scheme diffusion (backward Euler or Crank–Nicolson), matrix-free PCG.
 
-Solves (I - theta dt L) q_new = (I + (1 - theta) dt L) q for dq/dt = div(D grad q), with
-L the 7-point flux-form operator of the explicit scheme (face coefficient the mean of
-the two cells' D, no flux through any boundary).  The system is symmetric positive
-definite; conjugate gradients with a Jacobi preconditioner solve it to a relative
-residual ``tol``, warm-started from q.  theta = 1 (backward Euler, default) is
-unconditionally stable and keeps the maximum principle; theta = 1/2 (Crank–Nicolson)
-is second order in time.  Mass is conserved to the solver tolerance.
+Solves (I - theta dt L) q_new = (I + (1 - theta) dt L) q + dt C for dq/dt =
+div(D grad q), with L q + C the 7-point flux-form operator of the explicit scheme (face
+coefficient the mean of the two nodes' D) and its boundary conditions
+(:mod:`steamlab.diffusion.bc`: zero flux, Dirichlet values, periodic; C collects the
+Dirichlet values, so L is linear and symmetric).  The system is symmetric positive
+definite on the free nodes (fixed boundary nodes and periodic copies are set after the
+solve); conjugate gradients with a Jacobi preconditioner solve it to a relative residual
+``tol``, warm-started from q.  theta = 1 (backward Euler, default) is unconditionally
+stable and keeps the maximum principle; theta = 1/2 (Crank–Nicolson) is second order in
+time.  With zero-flux and periodic faces mass is conserved to the solver tolerance.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ from ..kernels.jit import jit
 from ..kernels.mac import cg_direction, cg_update, dot
 from ..registry import register
 from ..types import SolveStats
+from .bc import Boundary, RulesCache, apply_stencil, boundary_nodes
 
 
 @dataclass
@@ -32,45 +36,6 @@ class ImplicitParams:
 
 
 @jit(parallel=True)
-def _apply(x, c, s, out, diag):
-    """out = x - s * sum_f D_f (x_nb - x) (D_f the mean of the two cells' c); diag = 1 + s * sum_f D_f."""
-    nz, ny, nx = x.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(nx):
-                xc = x[k, j, i]
-                cc = c[k, j, i]
-                acc = 0.0
-                dsum = 0.0
-                if i > 0:
-                    d = 0.5 * (cc + c[k, j, i - 1])
-                    acc += d * (x[k, j, i - 1] - xc)
-                    dsum += d
-                if i < nx - 1:
-                    d = 0.5 * (cc + c[k, j, i + 1])
-                    acc += d * (x[k, j, i + 1] - xc)
-                    dsum += d
-                if j > 0:
-                    d = 0.5 * (cc + c[k, j - 1, i])
-                    acc += d * (x[k, j - 1, i] - xc)
-                    dsum += d
-                if j < ny - 1:
-                    d = 0.5 * (cc + c[k, j + 1, i])
-                    acc += d * (x[k, j + 1, i] - xc)
-                    dsum += d
-                if k > 0:
-                    d = 0.5 * (cc + c[k - 1, j, i])
-                    acc += d * (x[k - 1, j, i] - xc)
-                    dsum += d
-                if k < nz - 1:
-                    d = 0.5 * (cc + c[k + 1, j, i])
-                    acc += d * (x[k + 1, j, i] - xc)
-                    dsum += d
-                out[k, j, i] = xc - s * acc
-                diag[k, j, i] = 1.0 + s * dsum
-
-
-@jit(parallel=True)
 def _precondition(r, diag, z):
     nz, ny, nx = r.shape
     for k in prange(nz):
@@ -79,9 +44,21 @@ def _precondition(r, diag, z):
                 z[k, j, i] = r[k, j, i] / diag[k, j, i]
 
 
+class _Work:
+    """CG work arrays for one (shape, active region): entries outside the free nodes stay 0 (diag 1)."""
+
+    def __init__(self, shape) -> None:
+        self.coef, self.rhs, self.r, self.z, self.p, self.ap = (np.zeros(shape) for _ in range(6))
+        self.diag = np.ones(shape)
+        self.partial = np.zeros(shape[0])
+
+
 @register("diffusion", "implicit", ImplicitParams)
 class Implicit:
     """Theta-scheme diffusion solved by Jacobi-preconditioned CG; shares the explicit scheme's signature."""
+
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
 
     def __init__(self, params: ImplicitParams, grid=None, dt=None, **context) -> None:
         if not 0.5 <= params.theta <= 1.0:
@@ -91,58 +68,69 @@ class Implicit:
             raise ValueError(f"diffusion.tol must be > 0 and diffusion.max_iter >= 1, got {params.tol!r}, "
                              f"{params.max_iter!r}")
         self.params = params
-        self._shape = None
+        self._rules = RulesCache()
+        self._work = {}
         if grid is not None:
-            self._alloc(grid.shape)
+            self._get_work(self._rules.get(grid, None, "c", grid.shape))
 
-    def _alloc(self, shape) -> None:
-        self._shape = shape
-        self.coef, self.rhs, self.r, self.z, self.p, self.ap, self.diag = (np.zeros(shape) for _ in range(7))
-        self.partial = np.zeros(shape[0])
+    def _get_work(self, rules) -> _Work:
+        key = (rules.shape, tuple(rules.start), tuple(rules.stop))
+        w = self._work.get(key)
+        if w is None:
+            w = self._work[key] = _Work(rules.shape)
+        return w
 
-    def diffuse(self, grid, q, coeff, dt, out) -> SolveStats:
-        """out = q after dt of dq/dt = div(coeff grad q); coeff a float or a cell-centred array (h^2/time)."""
+    def diffuse(self, grid, q, coeff, dt, out, bc: Boundary | None = None, loc: str = "c") -> SolveStats:
+        """out = q after dt of dq/dt = div(coeff grad q); coeff a float or an array of q's shape (h^2/time).
+
+        ``loc`` and ``bc`` as for ``diffusion=explicit``.
+        """
         t0 = time.perf_counter()
-        if q.shape != grid.shape or out.shape != grid.shape:
-            raise ValueError(f"diffusion: q {q.shape} and out {out.shape} must have the grid shape {grid.shape}")
-        if self._shape != grid.shape:
-            self._alloc(grid.shape)
+        rules = self._rules.get(grid, bc, loc, q.shape)
+        if out.shape != q.shape:
+            raise ValueError(f"diffusion: q {q.shape} and out {out.shape} must have the same shape")
+        wk = self._get_work(rules)
         if np.ndim(coeff) == 0:
             if float(coeff) < 0 or not math.isfinite(float(coeff)):
                 raise ValueError(f"diffusion: the coefficient must be finite and >= 0, got {coeff!r}")
             if float(coeff) == 0.0 or dt == 0.0:
                 out[...] = q
                 return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-            self.coef.fill(float(coeff))
-            c = self.coef
+            wk.coef.fill(float(coeff))
+            c = wk.coef
         else:
+            if coeff.shape != q.shape:
+                raise ValueError(f"diffusion: coeff {coeff.shape} must have q's shape {q.shape}")
             c = coeff
             if dt == 0.0:
                 out[...] = q
                 return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         th = self.params.theta
         s = dt / grid.h ** 2
-        _apply(q, c, -(1.0 - th) * s, self.rhs, self.diag)  # rhs = (I + (1 - theta) dt L) q
+        apply_stencil(rules, q, c, (1.0 - th) * s, s, wk.rhs)  # rhs = (I + (1 - theta) s L) q + s C
         out[...] = q  # warm start
-        _apply(out, c, th * s, self.ap, self.diag)  # A out, and A's diagonal
-        np.subtract(self.rhs, self.ap, out=self.r)
-        bnorm = math.sqrt(dot(self.rhs, self.rhs, self.partial))
+        apply_stencil(rules, out, c, -th * s, 0.0, wk.ap, wk.diag)  # A out and A's diagonal
+        np.subtract(wk.rhs, wk.ap, out=wk.r)
+        bnorm = math.sqrt(dot(wk.rhs, wk.rhs, wk.partial))
         if bnorm == 0.0:
             out[...] = 0.0
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        _precondition(self.r, self.diag, self.z)
-        self.p[...] = self.z
-        rz = dot(self.r, self.z, self.partial)
-        res = math.sqrt(dot(self.r, self.r, self.partial)) / bnorm
-        it = 0
-        while res > self.params.tol and it < self.params.max_iter:
-            _apply(self.p, c, th * s, self.ap, self.diag)
-            alpha = rz / dot(self.p, self.ap, self.partial)
-            rr = cg_update(out, self.r, self.p, self.ap, alpha, self.partial)
-            _precondition(self.r, self.diag, self.z)
-            rz_new = dot(self.r, self.z, self.partial)
-            cg_direction(self.p, self.z, rz_new / rz)
-            rz = rz_new
-            res = math.sqrt(rr) / bnorm
-            it += 1
+            it, res = 0, 0.0
+        else:
+            _precondition(wk.r, wk.diag, wk.z)
+            wk.p[...] = wk.z
+            rz = dot(wk.r, wk.z, wk.partial)
+            res = math.sqrt(dot(wk.r, wk.r, wk.partial)) / bnorm
+            it = 0
+            while res > self.params.tol and it < self.params.max_iter:
+                apply_stencil(rules, wk.p, c, -th * s, 0.0, wk.ap)
+                alpha = rz / dot(wk.p, wk.ap, wk.partial)
+                rr = cg_update(out, wk.r, wk.p, wk.ap, alpha, wk.partial)
+                _precondition(wk.r, wk.diag, wk.z)
+                rz_new = dot(wk.r, wk.z, wk.partial)
+                cg_direction(wk.p, wk.z, rz_new / rz)
+                rz = rz_new
+                res = math.sqrt(rr) / bnorm
+                it += 1
+        if rules.axis >= 0:
+            boundary_nodes(out, rules.axis, rules.node_mode, rules.node_value)
         return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)

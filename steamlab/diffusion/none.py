@@ -17,12 +17,15 @@ class NoDiffusionParams:
 
 @register("diffusion", "none", NoDiffusionParams)
 class NoDiffusion:
-    """Diffusion switched off: out = q (0 iterations)."""
+    """Diffusion switched off: out = q (0 iterations), for any array location and boundary."""
+
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
 
     def __init__(self, params: NoDiffusionParams, grid=None, dt=None, **context) -> None:
         self.params = params
 
-    def diffuse(self, grid, q, coeff, dt, out) -> SolveStats:
+    def diffuse(self, grid, q, coeff, dt, out, bc=None, loc: str = "c") -> SolveStats:
         """out = q."""
         t0 = time.perf_counter()
         np.copyto(out, q)
