@@ -1,0 +1,10 @@
+# Weighted Jacobi iteration (matrix-free, every boundary kind); slow, a reference. tol: relative residual ||b - Ap|| / ||b||.
+defaults:
+  - /schema/pressure/jacobi@_here_
+  - _self_
+name: jacobi
+tol: 1.0e-6
+max_iter: 10000
+warm_start: true
+omega: 0.95
+check_every: 10

@@ -1,0 +1,10 @@
+# Red-black SOR (matrix-free, every boundary kind); omega null = the grid's optimum. tol: relative residual ||b - Ap|| / ||b||.
+defaults:
+  - /schema/pressure/sor@_here_
+  - _self_
+name: sor
+tol: 1.0e-6
+max_iter: 2000
+warm_start: true
+omega: null
+check_every: 10
