@@ -7,6 +7,11 @@ parameter dataclass; that dataclass is stored in Hydra's ConfigStore as the sche
 its config file (``schema/<kind>/<name>``), so a misspelt key or a wrong type fails before a
 run starts.  Plugins of other packages arrive through the entry-point group
 ``steamlab.plugins``: each entry point names a module whose import registers them.
+Their config files come through the entry-point group ``steamlab.conf``: each entry
+point names a package (``my_pkg.conf``) or a Hydra search-path string
+(``pkg://my_pkg.conf``, ``file:///abs/dir``) whose ``<kind>/<name>.yaml`` files join the
+config groups; steamlab's SearchPathPlugin appends them to the search path, after
+steamlab's own ``conf/`` (see :func:`config_search_paths`).
 """
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ from typing import Any, Callable
 
 KINDS = ("advection", "diffusion", "pressure", "noise", "drag", "render")
 ENTRY_POINT_GROUP = "steamlab.plugins"
+CONF_ENTRY_POINT_GROUP = "steamlab.conf"
 
 
 @dataclass(frozen=True)
@@ -72,6 +78,23 @@ def load_plugins() -> None:
         if ep.value == "steamlab.plugins_builtin":
             continue
         importlib.import_module(ep.value)
+
+
+def config_search_paths() -> list[tuple[str, str]]:
+    """``(provider, search path)`` of every ``steamlab.conf`` entry point, sorted by entry-point name.
+
+    An entry point's value is a package holding ``<kind>/<name>.yaml`` files (it becomes
+    ``pkg://<value>``) or already a search-path string (``pkg://...``, ``file://...``).
+    The provider, shown by ``--info searchpath``, is ``steamlab.conf:<entry point name>``.
+    Steamlab's own ``conf/`` is not among them: it is the primary config path.
+    """
+    out = []
+    for ep in sorted(entry_points(group=CONF_ENTRY_POINT_GROUP), key=lambda e: e.name):
+        value = ep.value.strip()
+        if value in ("steamlab.conf", "pkg://steamlab.conf"):
+            continue
+        out.append((f"{CONF_ENTRY_POINT_GROUP}:{ep.name}", value if "://" in value else f"pkg://{value}"))
+    return out
 
 
 def _kind(kind: str) -> dict[str, PluginInfo]:

@@ -10,6 +10,16 @@ the absolute folder of the package ``steamlab.experiments`` when that is importa
 (the wheel, and editable installs mapping it to ``experiments/``), else at
 ``<repo>/experiments`` beside the ``steamlab`` package.
 
+Third-party plugins' configs: every entry point of the group ``steamlab.conf``
+(``steamlab.registry.config_search_paths``) names a package, or a search-path string,
+whose ``<kind>/<name>.yaml`` files join steamlab's config groups.  The plugin appends
+each after steamlab's own ``conf/`` (so a built-in config of the same name wins), with
+the provider ``steamlab.conf:<entry point name>``.  A package declares, beside the
+``steamlab.plugins`` entry point that registers its classes::
+
+    [project.entry-points."steamlab.conf"]
+    my_pkg = "my_pkg.conf"      # my_pkg/conf/advection/my_scheme.yaml -> advection=my_scheme
+
 Hydra finds these classes by scanning the ``hydra_plugins`` namespace, which works for
 wheels but not for setuptools' default (PEP 660) editable installs; ``register()``
 registers them explicitly and is safe to call in addition to the scan.
@@ -108,11 +118,25 @@ class SteamlabSearchPathPlugin(SearchPathPlugin):
 
     def manipulate_search_path(self, search_path: ConfigSearchPath) -> None:
         paths = [e.path or "" for e in search_path.get_path()]
-        if APP_CONFIG not in paths or any(p.startswith(SCHEME + "://") for p in paths):
+        if APP_CONFIG not in paths:
             return
-        location = experiments_location()
-        if location is not None:
-            search_path.append(provider="steamlab-experiments", path=f"{SCHEME}://{location}")
+        if not any(p.startswith(SCHEME + "://") for p in paths):
+            location = experiments_location()
+            if location is not None:
+                search_path.append(provider="steamlab-experiments", path=f"{SCHEME}://{location}")
+        for provider, path in plugin_config_paths():
+            if path not in paths:
+                search_path.append(provider=provider, path=path)
+                paths.append(path)
+
+
+def plugin_config_paths() -> list[tuple[str, str]]:
+    """``(provider, path)`` of the third-party config folders (entry points ``steamlab.conf``)."""
+    try:
+        from steamlab.registry import config_search_paths
+    except ImportError:
+        return []
+    return config_search_paths()
 
 
 def register() -> None:
