@@ -3,6 +3,13 @@
 The warm-up runs the scene until steam exists (so the particle stages do real work)
 and compiles every kernel; the measured steps follow.  ``--render PX`` also times a
 PX x PX ray-cast frame of the field the steps left.  Prints a table and JSON.
+
+``--speed-vs-error`` measures instead, for every registered plugin of the kinds
+advection, diffusion, pressure and drag, its error on the kind's analytic case and the
+median seconds of one call (``steamlab.accuracy``); it prints a markdown table per case
+with the Pareto front marked, and ``--out FILE.csv`` / ``--out FILE.nc`` writes the tidy
+table (columns kind, case, plugin, variant, n, error, error_l1, error_linf, seconds,
+pareto, default, overrides, note).
 """
 from __future__ import annotations
 
@@ -82,8 +89,23 @@ def main(argv=None) -> None:
     ap.add_argument("--render", type=int, default=0, metavar="PX",
                     help="also time one PX x PX render=raycast frame of the final field (median of 5 after warm-up)")
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
+    ap.add_argument("--speed-vs-error", action="store_true",
+                    help="error on each kind's analytic case against median seconds per call, for every "
+                         "registered plugin and variant (steamlab.accuracy), with the Pareto front")
+    ap.add_argument("--kinds", nargs="+", default=None, metavar="KIND",
+                    help="with --speed-vs-error: the kinds to measure (default: advection diffusion pressure drag)")
+    ap.add_argument("--repeats", type=int, default=5,
+                    help="with --speed-vs-error: timed calls per row after the error run (default 5)")
+    ap.add_argument("--out", action="append", default=[], metavar="FILE",
+                    help="with --speed-vs-error: write the table to FILE.csv or FILE.nc (may be repeated)")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. scene=fig3_3 pressure.tol=1e-5")
     a = ap.parse_args(argv)
+    if a.speed_vs_error:
+        if a.overrides:
+            ap.error("--speed-vs-error takes no Hydra overrides: it measures every plugin on its own case")
+        return speed_vs_error_main(a)
+    if a.out or a.kinds:
+        ap.error("--out and --kinds go with --speed-vs-error")
     rows = [bench_size(n, a.warmup, a.steps, a.overrides, a.render) for n in a.sizes]
     out = {"machine": machine(), "overrides": a.overrides, "results": rows}
     m = out["machine"]
@@ -98,6 +120,34 @@ def main(argv=None) -> None:
     if a.json:
         with open(a.json, "w") as f:
             json.dump(out, f, indent=1)
+
+
+def speed_vs_error_main(a) -> None:
+    """``steamlab-bench --speed-vs-error``: the table of steamlab.accuracy, printed and written."""
+    import sys
+
+    from . import accuracy
+
+    kinds = tuple(a.kinds or accuracy.KINDS)
+    for k in kinds:
+        if k not in accuracy.KINDS:
+            raise SystemExit(f"steamlab-bench: no accuracy case for kind {k!r}; kinds: {', '.join(accuracy.KINDS)}")
+    for path in a.out:
+        if not path.endswith((".csv", ".nc")):
+            raise SystemExit(f"steamlab-bench: --out {path}: give a .csv or .nc file")
+    df = accuracy.speed_vs_error(sizes=a.sizes, kinds=kinds, repeats=a.repeats,
+                                 progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    m = machine()
+    print(f"# {m['cpu']}, {m['cores']} cores, numba {m['numba']} with {m['numba_threads']} threads; "
+          f"median of {a.repeats} calls after warm-up")
+    print(accuracy.format_table(df))
+    on = df[df["default"]]
+    for _, r in on.iterrows():
+        print(f"default {r['kind']}={r['plugin']} ({r['case']}, n={r['n']}): "
+              f"{'on' if r['pareto'] else 'NOT on'} the Pareto front")
+    for path in a.out:
+        accuracy.write(df, path)
+        print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,12 @@ into SWEEP_DIR:
   attribute), and so is ``status``; ``error`` is a variable.  Provenance attributes
   shared by all runs stay global; those that differ (``config_yaml``, ``seed``, ...)
   become string or integer variables along ``run``.
+
+A study (the ``study`` key its experiment file sets) may add a collection step:
+``studies.STUDY_COLLECTORS[study](table, ds, jobs, sweep_dir)`` returns the table and
+dataset with its columns added and the text of ``report.md`` (``speed_vs_error``: each
+job's error against the sweep's reference job, its time per step and the Pareto front).
+Studies with claims (``studies.CLAIMS``, e.g. ``table3_1``) get ``report.md`` from them.
 """
 from __future__ import annotations
 
@@ -284,19 +290,26 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, xr.Dataset]:
         ds = ds.assign_coords(onset_step=onset_steps(ds))
         onset = dict(zip(ds["run"].values, ds["onset_step"].values))
         table["onset_step"] = [onset.get(j, np.nan) for j in table["job"]]
+    study = _study_name(jobs)
+    text = None
+    if study:  # a study with its own collection step (studies.STUDY_COLLECTORS) adds columns and a report
+        from .studies import STUDY_COLLECTORS
+
+        if study in STUDY_COLLECTORS:
+            table, ds, text = STUDY_COLLECTORS[study](table, ds, jobs, sweep_dir)
     _write_atomic(sweep_dir / SUMMARY, lambda p: table.to_csv(p, index=False))
     nc = sweep_dir / SWEEP_NC
     if ds.sizes.get("run", 0):
         _write_atomic(nc, lambda p: ds.to_netcdf(p, engine="netcdf4", format="NETCDF4"))
     elif nc.exists():
         nc.unlink()  # a stale one from an earlier collection
-    study = _study_name(jobs)
-    if study and ds.sizes.get("run", 0):
+    if study and ds.sizes.get("run", 0) and text is None:
         from .studies import CLAIMS, report
 
         if study in CLAIMS:
             text = report(study, ds)
-            _write_atomic(sweep_dir / "report.md", lambda p: Path(p).write_text(text))
+    if text is not None:
+        _write_atomic(sweep_dir / "report.md", lambda p: Path(p).write_text(text))
     return table, ds
 
 

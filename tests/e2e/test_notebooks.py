@@ -3,6 +3,9 @@
 analysis/table3_1.ipynb and analysis/benard_onset.ipynb executed with nbclient in the
 analysis folder with STEAMLAB_SWEEP pointing at the sweep.  Also on a subset of the runs
 with NaN padding, and with an ``onset_step`` coordinate already in sweep.nc.
+analysis/speed_vs_error.ipynb runs on a tiny ``+experiment=speed_vs_error`` sweep (two jobs
+and the reference, collected) and a small ``steamlab-bench --speed-vs-error`` table
+(STEAMLAB_ACCURACY), and on either alone.
 
 Needs nbformat, nbclient and ipykernel (the ``test`` extra); without them the tests fail
 saying so, they are not skipped."""
@@ -79,14 +82,14 @@ def sweep(tmp_path_factory):
     return out
 
 
-def execute(name, sweep_dir):
+def execute(name, sweep_dir, **env):
     """The notebook executed in the analysis folder on sweep_dir (in memory: the file is not rewritten)."""
     nbformat, nbclient = nbtools()
     nb = nbformat.read(ANALYSIS / name, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=TIMEOUT, kernel_name="python3",
                                      resources={"metadata": {"path": str(ANALYSIS)}})
     try:
-        client.execute(env=_env(STEAMLAB_SWEEP=str(sweep_dir)))
+        client.execute(env=_env(STEAMLAB_SWEEP=str(sweep_dir), **env))
     except nbclient.exceptions.CellExecutionError as exc:
         pytest.fail(f"{name} failed on {sweep_dir}:\n{exc}", pytrace=False)
     return nb
@@ -209,3 +212,74 @@ def test_onset_rule_in_the_notebook():
     assert np.isnan(onset(steps, padded))  # NaN padding does not count as above
     assert np.isnan(onset(steps, np.zeros(40)))
     assert np.isnan(onset(steps[:15], ci((1, 15))[:15]))  # a run shorter than the window
+
+
+# ------------------------------------------------------------------ analysis/speed_vs_error.ipynb
+
+SVE = "speed_vs_error.ipynb"
+SVE_SWEEP = ["+experiment=speed_vs_error", "grid.shape=[8,8,8]", "run.steps=4", "advection=semi_lagrangian,bfecc",
+             "pressure=iccg", "hydra/launcher=basic"]
+
+
+@pytest.fixture(scope="module")
+def sve_inputs(tmp_path_factory):
+    """(collected speed_vs_error sweep, accuracy table .nc, the same as .csv); None without the notebook tools."""
+    if _missing_nbtools():
+        return None
+    from steamlab import accuracy
+
+    d = tmp_path_factory.mktemp("svesweep")
+    out = d / "multirun"
+    exe = [sys.executable, "-c", "from steamlab.cli import main; main()", "-m", *SVE_SWEEP, f"hydra.sweep.dir={out}"]
+    r = subprocess.run(exe, cwd=d, capture_output=True, text=True, env=_env(), timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    table, _ = collect(out)
+    assert list(table["role"]) == ["compared", "compared", "reference", "reference check"], \
+        table[["job", "status", "role"]]
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # OpenMP threads on busy cores can take milliseconds per kernel launch
+    try:
+        acc = accuracy.speed_vs_error(sizes=[8], repeats=1)
+    finally:
+        numba.set_num_threads(threads)
+    nc, csv = d / "speed_vs_error.nc", d / "speed_vs_error.csv"
+    accuracy.write(acc, nc)
+    accuracy.write(acc, csv)
+    return out, nc, csv
+
+
+def test_speed_vs_error_notebook_is_stored_without_outputs():
+    nbformat, _ = nbtools()
+    nb = nbformat.read(ANALYSIS / SVE, as_version=4)
+    nbformat.validate(nb)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code and all(not c.outputs and c.execution_count is None for c in code)
+    first = nb.cells[0].source
+    assert nb.cells[0].cell_type == "markdown"
+    for word in ("STEAMLAB_SWEEP", "STEAMLAB_ACCURACY", "steamlab-collect", "steamlab-bench --speed-vs-error"):
+        assert word in first, word
+
+
+def test_speed_vs_error_notebook_draws_both_parts(sve_inputs):
+    nbtools()
+    sweep_dir, nc, csv = sve_inputs
+    for table in (nc, csv):
+        nb = execute(SVE, sweep_dir, STEAMLAB_ACCURACY=str(table))
+        assert len(pngs(nb)) == 2, f"{SVE} on {table}: expected two figures"
+        out = text(nb)
+        assert str(sweep_dir.resolve()) in out and str(table.resolve()) in out
+        assert "4 jobs: 2 compared, 1 reference, 1 reference check" in out
+        assert "default advection=semi_lagrangian (rotating_gaussian, n=8)" in out
+        assert "the default choices (semi_lagrangian) are" in out
+
+
+def test_speed_vs_error_notebook_with_one_input(sve_inputs, tmp_path):
+    nbtools()
+    sweep_dir, nc, _ = sve_inputs
+    (tmp_path / "empty").mkdir()
+    nb = execute(SVE, tmp_path / "empty", STEAMLAB_ACCURACY=str(nc))
+    assert len(pngs(nb)) == 1 and "full-model sweep: missing" in text(nb)
+    nb = execute(SVE, sweep_dir, STEAMLAB_ACCURACY=str(tmp_path / "nothing.nc"))
+    assert len(pngs(nb)) == 1 and "analytic cases: missing" in text(nb)
