@@ -2,11 +2,14 @@
 # scene on a 32^3 grid.  Every group below is a plugin kind (conf/<group>/<name>.yaml
 # is steamlab/<group>/<name>.py); the keys after the defaults are typed by
 # steamlab.config.Config, so a misspelt key or a wrong type fails before the run.
+# advection=muscl and pressure=fft are the defaults because they sit on the Pareto fronts
+# of the speed-against-error study (README.md); the thesis's semi_lagrangian and iccg
+# are one override away, and the Table 3.1 and Benard studies pin them.
 defaults:
   - config_schema
-  - advection: semi_lagrangian
+  - advection: muscl
   - diffusion: explicit
-  - pressure: iccg
+  - pressure: fft
   - noise: perlin
   - drag: exponential
   - render: raycast
@@ -16,7 +19,8 @@ defaults:
 grid:
   shape: [32, 32, 32]   # [nx, ny, nz]; arrays are (z, y, x)
   h: 1.0                # cell size, grid units
-  sides: wall
+  sides: wall           # wall | periodic | open
+  top: open             # open | wall
 
 run:
   steps: 600            # the thesis's claims concern steps 300 and 500

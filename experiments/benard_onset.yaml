@@ -16,6 +16,10 @@
 # Collect: steamlab-collect multirun/benard_onset/<date>
 defaults:
   - override /render: none   # a study measures; steamlab-render draws any run afterwards
+  # the thesis's numerics (semi-Lagrangian advection, ICCG), with which README.md's figures
+  # for this study were measured; steamlab's defaults are muscl and fft
+  - override /advection: semi_lagrangian
+  - override /pressure: iccg
 run:
   steps: 800
   progress: false

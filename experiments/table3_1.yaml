@@ -18,6 +18,10 @@
 study: table3_1
 defaults:
   - override /render: none   # a study measures; steamlab-render draws any run afterwards
+  # the thesis's numerics (semi-Lagrangian advection, ICCG), with which README.md's figures
+  # for this study were measured; steamlab's defaults are muscl and fft
+  - override /advection: semi_lagrangian
+  - override /pressure: iccg
 run:
   steps: 600
   progress: false
