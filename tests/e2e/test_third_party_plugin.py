@@ -113,7 +113,7 @@ def test_a_typo_in_its_parameter_fails_naming_the_key(site, tmp_path):
 def test_the_registry_driven_contract_tests_pass_for_it(site, tmp_path):
     """With the package on the path the contract tests pick it up, and it passes them."""
     r = run(["-m", "pytest", "-v", "-p", "no:cacheprovider", str(REPO / "tests" / "contract" / "test_plugins.py"),
-             "-k", "donor_cell or has_a_config_file"], site, REPO)
+             "-k", "donor_cell or has_a_config_file"], site, tmp_path)  # not the checkout: steamlab as installed
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "test_advection_dt0_zero_velocity_and_constants[advection=donor_cell] PASSED" in r.stdout, r.stdout[-3000:]
 
