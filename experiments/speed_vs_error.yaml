@@ -5,7 +5,7 @@
 # Hypothesis: the higher-order advection schemes (maccormack, bfecc, muscl) end nearer the
 #             reference than semi_lagrangian but cost more per step; the pressure solvers
 #             differ in time per step much more than in error (all solve to 1e-6 or better);
-#             the defaults (semi_lagrangian, iccg) sit on the Pareto front of (time, error).
+#             the defaults (muscl, fft) sit on the Pareto front of (time, error).
 # Reference:  the job `reference`, run by the callback below before the sweep's jobs: the same
 #             command line without its sweeps, 2x finer over the same air (grid.h / 2; the
 #             surface layer stays one cell, so the grid starts half a coarse cell higher and

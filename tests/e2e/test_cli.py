@@ -88,7 +88,7 @@ def test_steps_and_overrides_from_the_issue(tmp_path):
         ("scene=nope", ["scene", "fig3_1"]),
         ("run.dt=-0.1", ["run.dt", "-0.1"]),
         ("scene.rho=0", ["scene.rho"]),
-        ("advection.interpolation=quadratic", ["advection.interpolation", "monotone_cubic"]),
+        ("advection.cfl=2.0", ["advection.cfl", "(0, 1]"]),
     ],
 )
 def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):

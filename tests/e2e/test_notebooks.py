@@ -217,8 +217,8 @@ def test_onset_rule_in_the_notebook():
 # ------------------------------------------------------------------ analysis/speed_vs_error.ipynb
 
 SVE = "speed_vs_error.ipynb"
-SVE_SWEEP = ["+experiment=speed_vs_error", "grid.shape=[8,8,8]", "run.steps=4", "advection=semi_lagrangian,bfecc",
-             "pressure=iccg", "hydra/launcher=basic"]
+SVE_SWEEP = ["+experiment=speed_vs_error", "grid.shape=[8,8,8]", "run.steps=4", "advection=muscl,bfecc",
+             "pressure=fft", "hydra/launcher=basic"]
 
 
 @pytest.fixture(scope="module")
@@ -271,8 +271,8 @@ def test_speed_vs_error_notebook_draws_both_parts(sve_inputs):
         out = text(nb)
         assert str(sweep_dir.resolve()) in out and str(table.resolve()) in out
         assert "4 jobs: 2 compared, 1 reference, 1 reference check" in out
-        assert "default advection=semi_lagrangian (rotating_gaussian, n=8)" in out
-        assert "the default choices (semi_lagrangian) are" in out
+        assert "default advection=muscl (rotating_gaussian, n=8)" in out
+        assert "the default choices (muscl) are" in out
 
 
 def test_speed_vs_error_notebook_with_one_input(sve_inputs, tmp_path):

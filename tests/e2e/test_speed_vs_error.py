@@ -59,7 +59,9 @@ def test_the_table_has_every_registered_plugin_with_finite_results(table):
     # one default per (kind, case, n): the kind's default plugin with its config file's values
     counts = table[table["default"]].groupby(["kind", "case", "n"]).size()
     assert len(counts) == len(table.groupby(["kind", "case", "n"])) and set(counts) == {1}
-    assert set(table.loc[table["default"], "plugin"]) == {"semi_lagrangian", "explicit", "iccg", "exponential"}
+    for kind, part in table[table["default"]].groupby("kind"):
+        assert set(part["plugin"]) == {accuracy.default_plugin(kind)}, kind
+    assert accuracy.default_plugin("pressure") == "fft" and accuracy.default_plugin("advection") == "muscl"
 
 
 def test_variants_come_from_the_plugins_parameters(table):
@@ -68,7 +70,8 @@ def test_variants_come_from_the_plugins_parameters(table):
                                   for b in ("rk2", "euler")}
     r = row(table, "advection", "semi_lagrangian", "interpolation=monotone_cubic backtrace=euler")
     assert r["overrides"] == "advection=semi_lagrangian advection.interpolation=monotone_cubic advection.backtrace=euler"
-    assert row(table, "advection", "semi_lagrangian", "interpolation=linear backtrace=rk2")["default"]
+    assert not row(table, "advection", "semi_lagrangian", "interpolation=linear backtrace=rk2")["default"]
+    assert row(table, "advection", "muscl")["default"]
 
 
 def test_advection_errors_follow_the_orders(table):
@@ -204,7 +207,7 @@ def study(tmp_path_factory):
     d = tmp_path_factory.mktemp("sve")
     sweep = d / "multirun"
     exe = [sys.executable, "-c", "from steamlab.cli import main; main()", "-m", "+experiment=speed_vs_error",
-           "grid.shape=[8,8,8]", "run.steps=6", "advection=semi_lagrangian,bfecc", "pressure=iccg,fft",
+           "grid.shape=[8,8,8]", "run.steps=6", "advection=muscl,bfecc", "pressure=iccg,fft",
            f"hydra.sweep.dir={sweep}"]
     r = subprocess.run(exe, cwd=d, capture_output=True, text=True, env=_env(), timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -249,15 +252,15 @@ def test_collect_adds_errors_timings_and_the_front(study):
     assert comp["pareto"].any() and not table.loc["reference", "pareto"]
     assert list(accuracy.pareto_front(comp["seconds_per_step"], comp["error"])) == list(comp["pareto"])
     (default,) = comp.index[comp["default"]]
-    assert (comp.loc[default, "advection"], comp.loc[default, "pressure"]) == ("semi_lagrangian", "iccg")
+    assert (comp.loc[default, "advection"], comp.loc[default, "pressure"]) == ("muscl", "fft")
     # the pressure solve barely changes the error; the advection scheme does
-    for adv in ("semi_lagrangian", "bfecc"):
+    for adv in ("muscl", "bfecc"):
         e = comp.loc[comp["advection"] == adv, "error"]
         assert abs(e.iloc[0] - e.iloc[1]) < 0.05 * e.max(), e
     report = (study / "report.md").read_text()
     assert "# Study speed_vs_error" in report and "grid.shape=[16,16,15]" in report
     assert "| advection | pressure | ms per step |" in report
-    assert "The default choices (advection=semi_lagrangian, pressure=iccg) are" in report
+    assert "The default choices (advection=muscl, pressure=fft) are" in report
     assert "Reference check (job `reference_check`" in report and "advection=muscl" in report
     with xr.open_dataset(study / "sweep.nc") as ds:
         assert ds.sizes["run"] == 6 and "error" in ds and "pareto" in ds and "role" in ds.coords
