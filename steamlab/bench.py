@@ -133,8 +133,9 @@ def machine() -> dict:
 
 def bench_in_subprocess(n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0) -> dict:
     """``bench_size`` in a fresh interpreter (``python -m steamlab.bench --one N``), so that its
-    ``peak_rss_mb`` (the child's ru_maxrss) belongs to that size alone."""
-    cmd = [sys.executable, "-m", "steamlab.bench", "--one", str(n), "--warmup", str(warmup), "--steps", str(steps),
+    ``peak_rss_mb`` (the child's VmHWM) belongs to that size alone; ``-P`` keeps a checkout in the
+    working directory from shadowing the installed steamlab."""
+    cmd = [sys.executable, "-P", "-m", "steamlab.bench", "--one", str(n), "--warmup", str(warmup), "--steps", str(steps),
            "--render", str(render_px), *overrides]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:

@@ -20,7 +20,7 @@ COLUMNS = ["size", "cells", "median_step_ms", *(f"median_{s}_ms" for s in bench.
 
 
 def _bench(*args):
-    proc = subprocess.run([sys.executable, "-m", "steamlab.bench", *args], capture_output=True, text=True,
+    proc = subprocess.run([sys.executable, "-P", "-m", "steamlab.bench", *args], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc.stdout
