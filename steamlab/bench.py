@@ -207,6 +207,9 @@ def main(argv=None) -> None:
 
     bw = stream_triad(a.stream_mb)
     run_one = bench_size if a.in_process else bench_in_subprocess
+    if not a.in_process:
+        # fill numba's cache first, so that no measured process holds the compiler's memory
+        bench_in_subprocess(8, 2, 1, a.overrides, 16 if a.render else 0)
     rows = [add_floor(run_one(n, a.warmup, a.steps, a.overrides, a.render), bw) for n in a.sizes]
     out = {"machine": machine(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "bandwidth_gb_s": bw / 1e9, "overrides": a.overrides, "results": rows}
