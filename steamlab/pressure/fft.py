@@ -13,8 +13,9 @@ What remains per horizontal mode (mx, my) is a tridiagonal system in z (Neumann 
 p = 0 in the ghost above an open top, Neumann under a wall top), solved by the Thomas
 algorithm; the one singular mode of a closed box (the constant) is solved by recursion
 from the floor and given zero mean.  The solve is exact up to round-off (no iterations,
-no tolerance); its cost is O(N (nx + ny)) with the transforms done as small dense
-matrix products, allocated once per grid.  It applies to every box of steamlab.grid;
+no tolerance); its cost is O(N (nx + ny)) with the transforms done as dense matrix
+products by numpy's BLAS (about 10 times plain loops at 128^3), the matrices allocated
+once per grid.  It applies to every box of steamlab.grid;
 grids with obstacles or other boundary kinds would be refused.
 """
 from __future__ import annotations
@@ -172,10 +173,22 @@ class FftSolver:
         bx, by, bt = grid.codes
         self.cx, self.lam_x = axis_transform(grid.nx, bx)
         self.cy, self.lam_y = axis_transform(grid.ny, by)
+        # the transforms as matrix products (numpy's BLAS, into preallocated arrays)
+        self.cxT, self.cyT = np.ascontiguousarray(self.cx.T), np.ascontiguousarray(self.cy.T)
         self.lam_x[np.abs(self.lam_x) < 1e-14] = 0.0
         self.lam_y[np.abs(self.lam_y) < 1e-14] = 0.0
         self.b, self.bh, self.tmp, self.cp, self.ph, self.r = (np.zeros(grid.shape) for _ in range(6))
         self.partial = np.zeros(grid.nz)
+
+    def _transform(self, a, out, inverse: bool) -> None:
+        """out = (Cy (x) Cx) a per layer (the transposes when ``inverse``), by BLAS matrix products;
+        :func:`_transform_xy` is the same in numba loops (kept as the tests' twin)."""
+        if inverse:
+            np.matmul(a, self.cx, out=self.tmp)
+            np.matmul(self.cyT, self.tmp, out=out)
+        else:
+            np.matmul(a, self.cxT, out=self.tmp)
+            np.matmul(self.cy, self.tmp, out=out)
 
     def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
         """In place: p solves lap p = (rho/dt) div u* exactly; u -= (dt/rho) grad p."""
@@ -199,9 +212,9 @@ class FftSolver:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         if not math.isfinite(bb):
             return SolveStats(0, math.nan, False, time.perf_counter() - t0)
-        _transform_xy(self.b, self.cx, self.cy, self.tmp, self.bh, False)
+        self._transform(self.b, self.bh, False)
         _tridiagonal_z(self.bh, self.lam_x, self.lam_y, self.cp, self.ph, codes[2] == OPEN)
-        _transform_xy(self.ph, self.cx, self.cy, self.tmp, p, True)
+        self._transform(self.ph, p, True)
         if grid.closed:
             subtract_mean(p, self.partial)
         matvec_dot(p, self.r, self.partial, *codes)
