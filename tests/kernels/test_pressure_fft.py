@@ -66,3 +66,22 @@ def test_axis_transform_diagonalises_the_1d_operator(code, n):
     t, lam = axis_transform(n, code)
     np.testing.assert_allclose(t @ t.T, np.eye(n), atol=1e-13)
     np.testing.assert_allclose(t @ a @ t.T, np.diag(lam), atol=1e-12)
+
+
+@pytest.mark.parametrize("sides", ["wall", "periodic", "open"])
+def test_blas_transform_matches_the_loop_twin(sides):
+    """The solver's BLAS transforms equal the plain numba loops (forward and inverse), and invert each other."""
+    from steamlab.grid import MacGrid
+    from steamlab.pressure.fft import _transform_xy
+
+    g = MacGrid(7, 5, 4, sides=sides)
+    s = FftSolver(FftParams(), grid=g)
+    a = np.random.default_rng(3).standard_normal(g.shape)
+    for inverse in (False, True):
+        ref, out = np.zeros(g.shape), np.zeros(g.shape)
+        _transform_xy(a, s.cx, s.cy, np.zeros(g.shape), ref, inverse)
+        s._transform(a, out, inverse)
+        np.testing.assert_allclose(out, ref, atol=1e-13)
+    back = np.zeros(g.shape)
+    s._transform(out, back, False)
+    np.testing.assert_allclose(back, a, atol=1e-13)
