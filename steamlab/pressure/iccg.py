@@ -401,6 +401,18 @@ def _check_solver_params(tol, max_iter) -> None:
         raise ValueError(f"pressure.max_iter must be an integer >= 1, got {max_iter!r}")
 
 
+def check_projection(grid: MacGrid, u, v, w, dt: float, rho: float, p) -> None:
+    """Refuse a non-finite or negative dt, a density rho <= 0 or arrays of the wrong shape, naming them."""
+    if not (dt >= 0.0 and math.isfinite(dt)):
+        raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
+    if not (rho > 0.0 and math.isfinite(rho)):
+        raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
+    shapes = ((u, grid.shape_u, "u"), (v, grid.shape_v, "v"), (w, grid.shape_w, "w"), (p, grid.shape, "p"))
+    for a, want, what in shapes:
+        if a.shape != want:
+            raise ValueError(f"pressure projection: {what} has shape {a.shape}, the grid needs {want}")
+
+
 def solve_poisson(grid: MacGrid, b: np.ndarray, p: np.ndarray, tol: float = 1e-10,
                   max_iter: int = 10000, warm_start: bool = True) -> SolveStats:
     """Solve A p = b in place (A as in the module docstring, dimensionless; b and p cell arrays).
@@ -464,14 +476,7 @@ class IccgSolver:
         (apart from zeroing the wall faces) and report 0 iterations.
         """
         t0 = time.perf_counter()
-        if not (dt >= 0.0 and math.isfinite(dt)):
-            raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
-        if not (rho > 0.0 and math.isfinite(rho)):
-            raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
-        shapes = ((u, grid.shape_u, "u"), (v, grid.shape_v, "v"), (w, grid.shape_w, "w"), (p, grid.shape, "p"))
-        for a, want, what in shapes:
-            if a.shape != want:
-                raise ValueError(f"pressure projection: {what} has shape {a.shape}, the grid needs {want}")
+        check_projection(grid, u, v, w, dt, rho, p)
         if dt == 0.0:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         ws = self._workspace(grid)

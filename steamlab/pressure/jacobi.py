@@ -53,7 +53,7 @@ from ..kernels.mac import (dot, enforce_boundaries, laplacian_diagonal_bc, lapla
                            scaled_divergence, subtract_gradient_bc, subtract_mean, sum_partials)
 from ..registry import register
 from ..types import SolveStats
-from .iccg import _check_solver_params
+from .iccg import _check_solver_params, check_projection
 
 SIDES = ("wall", "periodic", "open")
 TOPS = ("open", "wall")
@@ -393,14 +393,7 @@ class MatrixFreeProjection:
         p = 0; both report 0 iterations.
         """
         t0 = time.perf_counter()
-        if not (dt >= 0.0 and math.isfinite(dt)):
-            raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
-        if not (rho > 0.0 and math.isfinite(rho)):
-            raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
-        shapes = ((u, grid.shape_u, "u"), (v, grid.shape_v, "v"), (w, grid.shape_w, "w"), (p, grid.shape, "p"))
-        for a, want, what in shapes:
-            if a.shape != want:
-                raise ValueError(f"pressure projection: {what} has shape {a.shape}, the grid needs {want}")
+        check_projection(grid, u, v, w, dt, rho, p)
         if dt == 0.0:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         ws = self.workspace(grid)
