@@ -47,6 +47,66 @@ def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2, per=0):
     return xd, yd, clip(z - s * vz, lz), beyond
 
 
+# ---- the fast path of a box without periodic sides and without inflow: the same arithmetic as
+# sample_linear and departure (bit for bit), written so that numba inlines it whole into the
+# prange body (about 4x faster than the general samplers, whose wrap-around logic and
+# open-side test stay out of the innermost loop).
+
+
+@jit(inline="always")
+def _clamped(f, n):
+    """(i0, i1, t) of fractional index f among n samples, clamped as :func:`clamp_index`."""
+    if f < 0.0:
+        f = 0.0
+    hi = n - 1.0
+    if f > hi:
+        f = hi
+    i0 = min(int(f), max(n - 2, 0))  # f >= 0: truncation is the floor; one sample: i0 = i1 = 0, t = 0
+    return i0, min(i0 + 1, n - 1), f - i0
+
+
+@jit(inline="always")
+def trilinear_clamped(q, fx, fy, fz):
+    """Trilinear value of ``q`` at fractional indices (fx, fy, fz), clamped to the samples."""
+    nz, ny, nx = q.shape
+    i0, i1, tx = _clamped(fx, nx)
+    j0, j1, ty = _clamped(fy, ny)
+    k0, k1, tz = _clamped(fz, nz)
+    c00 = q[k0, j0, i0] * (1.0 - tx) + q[k0, j0, i1] * tx
+    c10 = q[k0, j1, i0] * (1.0 - tx) + q[k0, j1, i1] * tx
+    c01 = q[k1, j0, i0] * (1.0 - tx) + q[k1, j0, i1] * tx
+    c11 = q[k1, j1, i0] * (1.0 - tx) + q[k1, j1, i1] * tx
+    c0 = c00 * (1.0 - ty) + c10 * ty
+    c1 = c01 * (1.0 - ty) + c11 * ty
+    return c0 * (1.0 - tz) + c1 * tz
+
+
+@jit(inline="always")
+def departure_clamped(u, v, w, x, y, z, s, rk2):
+    """The unclipped departure point (cells) of the sample at (x, y, z), as :func:`departure`
+    for a box without periodic sides (the velocity samples clamped to the arrays)."""
+    vx = trilinear_clamped(u, x, y - 0.5, z - 0.5)
+    vy = trilinear_clamped(v, x - 0.5, y, z - 0.5)
+    vz = trilinear_clamped(w, x - 0.5, y - 0.5, z)
+    if rk2:
+        xm = x - 0.5 * s * vx
+        ym = y - 0.5 * s * vy
+        zm = z - 0.5 * s * vz
+        vx = trilinear_clamped(u, xm, ym - 0.5, zm - 0.5)
+        vy = trilinear_clamped(v, xm - 0.5, ym, zm - 0.5)
+        vz = trilinear_clamped(w, xm - 0.5, ym - 0.5, zm)
+    return x - s * vx, y - s * vy, z - s * vz
+
+
+@jit(inline="always")  # called from a prange body: as a separate function it runs 2x slower
+def _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k):
+    nj, ni = out.shape[1], out.shape[2]
+    for j in range(nj):
+        for i in range(ni):
+            xr, yr, zr = departure_clamped(u, v, w, i + ox, j + oy, k + oz, s, rk2)
+            out[k, j, i] = trilinear_clamped(q, clip(xr, lx) - ox, clip(yr, ly) - oy, clip(zr, lz) - oz)
+
+
 # Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
 @jit(parallel=True)
 def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0, inflow=0.0):
@@ -57,6 +117,10 @@ def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0,
     ``opn``, ``inflow`` the open-side inflow (module docstring).
     """
     nk, nj, ni = out.shape
+    if per == 0 and not opn:
+        for k in numba.prange(nk):
+            _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k)
+        return
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):
