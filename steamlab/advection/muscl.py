@@ -59,79 +59,94 @@ def _ix(a, n, periodic):
 
 
 @jit(parallel=True)
-def _rhs(q, u, v, w, inv_h, bx, by, opn, inflow, out):
-    """out = -div(u q) per cell (1/time units of q), upwind-MUSCL fluxes; boundaries by kind
-    (``bx``, ``by`` side codes; walls closed, periodic wrapped, open and the top zero-gradient,
-    except that with ``opn`` air entering through an open side brings ``inflow``)."""
+def _fluxes(q, u, v, w, bx, by, opn, inflow, fx, fy, fz):
+    """Face fluxes (velocity x upwind-MUSCL face value) of q on every x, y and z face, each
+    computed once; boundaries by kind (``bx``, ``by`` side codes): wall faces carry none,
+    periodic stencils wrap, open faces take the boundary cell's value (or, with ``opn``, the
+    ``inflow`` where air enters); the bottom carries none; the open top takes the top cell's
+    value both ways."""
     nz, ny, nx = q.shape
     px = bx == 1
     py = by == 1
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(nx):
-                net = 0.0
-                for side in range(2):  # x faces i (side 0) and i + 1 (side 1)
-                    f = i + side
+    for k in prange(nz + 1):
+        if k < nz:
+            for j in range(ny):
+                for f in range(nx + 1):
                     vel = u[k, j, f]
-                    if vel == 0.0:
-                        continue
-                    if 0 < f < nx or px:
+                    if 2 <= f <= nx - 2:
+                        qf = _face(q[k, j, f - 2], q[k, j, f - 1], q[k, j, f], q[k, j, f + 1], vel)
+                    elif 0 < f < nx or px:
                         qf = _face(q[k, j, _ix(f - 2, nx, px)], q[k, j, _ix(f - 1, nx, px)], q[k, j, _ix(f, nx, px)],
                                    q[k, j, _ix(f + 1, nx, px)], vel)
                     elif bx == 2:
                         entering = (vel > 0.0) == (f == 0)
                         qf = inflow if (opn and entering) else (q[k, j, 0] if f == 0 else q[k, j, nx - 1])
                     else:
-                        continue
-                    net += (vel * qf) * (1.0 if side == 1 else -1.0)
-                for side in range(2):
-                    f = j + side
+                        qf = 0.0
+                        vel = 0.0
+                    fx[k, j, f] = vel * qf
+            for f in range(ny + 1):
+                inner = 2 <= f <= ny - 2
+                for i in range(nx):
                     vel = v[k, f, i]
-                    if vel == 0.0:
-                        continue
-                    if 0 < f < ny or py:
+                    if inner:
+                        qf = _face(q[k, f - 2, i], q[k, f - 1, i], q[k, f, i], q[k, f + 1, i], vel)
+                    elif 0 < f < ny or py:
                         qf = _face(q[k, _ix(f - 2, ny, py), i], q[k, _ix(f - 1, ny, py), i], q[k, _ix(f, ny, py), i],
                                    q[k, _ix(f + 1, ny, py), i], vel)
                     elif by == 2:
                         entering = (vel > 0.0) == (f == 0)
                         qf = inflow if (opn and entering) else (q[k, 0, i] if f == 0 else q[k, ny - 1, i])
                     else:
-                        continue
-                    net += (vel * qf) * (1.0 if side == 1 else -1.0)
-                for side in range(2):
-                    f = k + side
-                    vel = w[f, j, i]
-                    if vel == 0.0 or f == 0:
-                        continue
-                    if f == nz:  # the open top: the top cell's value both ways
-                        qf = q[nz - 1, j, i]
-                    else:
-                        qf = _face(q[max(f - 2, 0), j, i], q[f - 1, j, i], q[f, j, i], q[min(f + 1, nz - 1), j, i], vel)
-                    net += (vel * qf) * (1.0 if side == 1 else -1.0)
-                out[k, j, i] = -net * inv_h
+                        qf = 0.0
+                        vel = 0.0
+                    fy[k, f, i] = vel * qf
+        f = k  # z faces: the bottom carries nothing; the open top takes the top cell's value
+        for j in range(ny):
+            for i in range(nx):
+                vel = w[f, j, i]
+                if f == 0:
+                    qf = 0.0
+                    vel = 0.0
+                elif f == nz:
+                    qf = q[nz - 1, j, i]
+                elif 2 <= f <= nz - 2:
+                    qf = _face(q[f - 2, j, i], q[f - 1, j, i], q[f, j, i], q[f + 1, j, i], vel)
+                else:
+                    qf = _face(q[max(f - 2, 0), j, i], q[f - 1, j, i], q[f, j, i], q[min(f + 1, nz - 1), j, i], vel)
+                fz[f, j, i] = vel * qf
 
 
 @jit(parallel=True)
-def _combine(a, x, b, y, c, z, out):
-    """out = a x + b y + c z."""
-    nz, ny, nx = x.shape
+def _update(base, q, fx, fy, fz, inv_h, a, b, c, out):
+    """out = (a base + b q) + c L(q), L(q) = -(net face outflow) / h from the face fluxes."""
+    nz, ny, nx = q.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
-                out[k, j, i] = a * x[k, j, i] + b * y[k, j, i] + c * z[k, j, i]
+                net = ((((-fx[k, j, i] + fx[k, j, i + 1]) - fy[k, j, i]) + fy[k, j + 1, i]) - fz[k, j, i]) \
+                    + fz[k + 1, j, i]
+                out[k, j, i] = (a * base[k, j, i] + b * q[k, j, i]) + c * (-net * inv_h)
 
 
-@jit
-def _cfl(u, v, w, dt_over_h):
-    """max over cells of (|u| + |v| + |w|) dt / h, the face speeds taken at their larger side."""
+@jit(parallel=True)
+def _cfl(u, v, w, dt_over_h, partial):
+    """max over cells of (|u| + |v| + |w|) dt / h, the face speeds taken at their larger side
+    (a maximum: the same for any thread count; NaN if any speed is NaN)."""
     nz, ny, nx = u.shape[0], u.shape[1], u.shape[2] - 1
-    m = 0.0
-    for k in range(nz):
+    for k in prange(nz):
+        m = 0.0
         for j in range(ny):
             for i in range(nx):
                 s = (max(abs(u[k, j, i]), abs(u[k, j, i + 1])) + max(abs(v[k, j, i]), abs(v[k, j + 1, i]))
                      + max(abs(w[k, j, i]), abs(w[k + 1, j, i])))
-                m = max(m, s)
+                if not (s <= m):
+                    m = s
+        partial[k] = m
+    m = 0.0
+    for k in range(nz):
+        if not (partial[k] <= m):
+            m = partial[k]
     return m * dt_over_h
 
 
@@ -154,11 +169,18 @@ class Muscl:
 
     def _alloc(self, shape) -> None:
         self._shape = shape
-        self.k1, self.q1, self.cur = (np.zeros(shape) for _ in range(3))
+        nz, ny, nx = shape
+        self.q1, self.cur = (np.zeros(shape) for _ in range(2))
+        self.fx = np.zeros((nz, ny, nx + 1))
+        self.fy = np.zeros((nz, ny + 1, nx))
+        self.fz = np.zeros((nz + 1, ny, nx))
+        self.partial = np.zeros(shape[0])
 
     def substeps(self, grid, u, v, w, dt) -> int:
         """n = ceil(CFL / cfl) sub-steps (at least 1); refuses more than max_substeps."""
-        c = _cfl(u, v, w, dt / grid.h)
+        if self._shape != grid.shape:
+            self._alloc(grid.shape)
+        c = _cfl(u, v, w, dt / grid.h, self.partial)
         if not math.isfinite(c):
             raise ValueError("advection=muscl: the velocity is not finite")
         n = max(1, math.ceil(c / self.params.cfl - 1e-12))
@@ -185,12 +207,15 @@ class Muscl:
         opn = inflow is not None and bx == 2
         inflow_v = float(inflow) if opn else 0.0
         self.cur[...] = q
-        for _ in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
-            _rhs(self.cur, u, v, w, inv_h, bx, by, opn, inflow_v, self.k1)
-            _combine(1.0, self.cur, h, self.k1, 0.0, self.k1, self.q1)
-            _rhs(self.q1, u, v, w, inv_h, bx, by, opn, inflow_v, self.k1)
-            _combine(0.5, self.cur, 0.5, self.q1, 0.5 * h, self.k1, self.cur)
-        out[...] = self.cur
+        src = q
+        for m in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
+            fx, fy, fz = self.fx, self.fy, self.fz
+            _fluxes(src, u, v, w, bx, by, opn, inflow_v, fx, fy, fz)
+            _update(src, src, fx, fy, fz, inv_h, 1.0, 0.0, h, self.q1)
+            dst = out if m == n - 1 else (self.cur if src is not self.cur else out)
+            _fluxes(self.q1, u, v, w, bx, by, opn, inflow_v, fx, fy, fz)
+            _update(src, self.q1, fx, fy, fz, inv_h, 0.5, 0.5, 0.5 * h, dst)
+            src = dst
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Linear semi-Lagrangian (RK2 back-trace) for the staggered velocity."""
