@@ -99,7 +99,7 @@ def subtract_gradient(u, v, w, p, scale):
     subtract_gradient_bc(u, v, w, p, scale, 0, 0, 2)
 
 
-@jit
+@jit(inline="always")
 def row_dot(a, b, k, j):
     """sum over i of a[k, j, i] * b[k, j, i] in a fixed order (four interleaved partial sums)."""
     nx = a.shape[2]
@@ -235,7 +235,7 @@ def subtract_gradient_bc(u, v, w, p, scale, bx, by, bt):
                     w[nz, j, i] += scale * p[nz - 1, j, i]
 
 
-@jit
+@jit(inline="always")
 def laplacian_row_bc(x, out, k, j, bx, by, bt):
     """``out[k, j, :] = (A x)[k, j, :]`` for the operator A of this module's docstring."""
     nz, ny, nx = x.shape

@@ -129,7 +129,7 @@ def neighbour_cell(x, k, j, i, bx, by, bt):
     return s
 
 
-@jit
+@jit(inline="always")
 def _residual_slab(b, x, r, k, bx, by, bt):
     ny, nx = x.shape[1], x.shape[2]
     acc = 0.0

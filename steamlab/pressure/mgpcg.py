@@ -64,7 +64,7 @@ _MAX_RESTARTS = 4
 # ---------------------------------------------------------------- transfers
 
 
-@jit
+@jit(inline="always")
 def prolong_weights(f, nc, lo, hi):
     """Fine cell f of an axis with nc coarse cells: (I, J, wI, wJ), value = wI c[I] + wJ c[J]."""
     f = np.int64(f)  # a prange index may be unsigned, and unsigned - signed is float in numba
@@ -83,7 +83,7 @@ def prolong_weights(f, nc, lo, hi):
     return big, other, 0.75, wo
 
 
-@jit
+@jit(inline="always")
 def restrict_weight(big, t, nc, lo, hi):
     """The t-th (0..3) fine cell that coarse cell ``big`` receives from, and its weight (P^T)."""
     nf = 2 * nc
@@ -105,7 +105,7 @@ def restrict_weight(big, t, nc, lo, hi):
     return f, w
 
 
-@jit
+@jit(inline="always")
 def _restrict_xy_slab(r, t1, t2, k, bx, by):
     ny = r.shape[1]
     nyc, nxc = t2.shape[1], t2.shape[2]
@@ -127,7 +127,7 @@ def _restrict_xy_slab(r, t1, t2, k, bx, by):
                     t2[k, big, i] += w * t1[k, f, i]
 
 
-@jit
+@jit(inline="always")
 def _restrict_z_slab(t2, out, big, scale, bt):
     nzc, nyc, nxc = out.shape
     for j in range(nyc):
@@ -168,7 +168,7 @@ def restrict(r, out, t1, t2, scale, bx, by, bt):
         _restrict_par(r, out, t1, t2, scale, bx, by, bt)
 
 
-@jit
+@jit(inline="always")
 def _prolong_slab(e, x, t1, t2, k, bx, by, bt):
     nz, ny, nx = x.shape
     nzc, nyc, nxc = e.shape

@@ -50,14 +50,14 @@ from ..registry import register
 from .jacobi import SERIAL_CELLS, MatrixFreeProjection, Workspace, check_int, fill, neighbour_cell, residual_bc
 
 
-@jit
+@jit(inline="always")
 def _relax(x, b, d, inv_d, omega, k, j, i, bx, by, bt):
     """Relax one cell (any position; the boundary cases by branches)."""
     s = neighbour_cell(x, k, j, i, bx, by, bt)
     x[k, j, i] += omega * ((b[k, j, i] + s) - d[k, j, i] * x[k, j, i]) * inv_d[k, j, i]
 
 
-@jit
+@jit(inline="always")
 def _relax_row(x, b, d, inv_d, omega, k, j, i0, bx, by, bt, reverse):
     """Relax the cells i0, i0 + 2, ... of row (k, j).
 
@@ -93,17 +93,20 @@ def _relax_row(x, b, d, inv_d, omega, k, j, i0, bx, by, bt, reverse):
         _relax(x, b, d, inv_d, omega, k, j, 0, bx, by, bt)
     if hi_end and reverse:
         _relax(x, b, d, inv_d, omega, k, j, nx - 1, bx, by, bt)
+    if i_first < i_stop:  # interior cells share one diagonal: two arrays fewer to stream
+        dr = d[k, j, i_first]
+        idr = inv_d[k, j, i_first]
     for i in range(i_first, i_stop, 2):
         s = (x[k, j, i - 1] + x[k, j, i + 1]) + (cjm * x[k, jm, i] + cjp * x[k, jp, i]) \
             + (ckm * x[km, j, i] + ckp * x[kp, j, i])
-        x[k, j, i] += omega * ((b[k, j, i] + s) - d[k, j, i] * x[k, j, i]) * inv_d[k, j, i]
+        x[k, j, i] += omega * ((b[k, j, i] + s) - dr * x[k, j, i]) * idr
     if hi_end and not reverse:
         _relax(x, b, d, inv_d, omega, k, j, nx - 1, bx, by, bt)
     if lo_end and reverse:
         _relax(x, b, d, inv_d, omega, k, j, 0, bx, by, bt)
 
 
-@jit
+@jit(inline="always")
 def _colour_slab(x, b, d, inv_d, omega, k, bx, by, bt, colour, reverse):
     ny = x.shape[1]
     for jj in range(ny):
