@@ -94,7 +94,7 @@ def _centre_velocity(u, v, w, cx, cy, cz):
                 cz[k, j, i] = 0.5 * (w[k, j, i] + w[k + 1, j, i])
 
 
-@jit
+@jit(inline="always")  # in the prange body (noalias), with the literal axis folded
 def _d(a, k, j, i, axis, inv_h, px, py):
     """Central difference of a along axis at cell (k,j,i); one-sided at the array ends, wrapped
     along periodic axes (``px``, ``py``)."""
@@ -109,7 +109,7 @@ def _d(a, k, j, i, axis, inv_h, px, py):
         hi = i + 1 if i < nx - 1 else i
         if hi == lo:
             return 0.0
-        return (a[k, j, hi] - a[k, j, lo]) * inv_h / (hi - lo)
+        return (a[k, j, hi] - a[k, j, lo]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
     if axis == 1:
         if py and ny > 2:
             return (a[k, (j + 1) % ny, i] - a[k, (j - 1) % ny, i]) * inv_h * 0.5
@@ -117,12 +117,12 @@ def _d(a, k, j, i, axis, inv_h, px, py):
         hi = j + 1 if j < ny - 1 else j
         if hi == lo:
             return 0.0
-        return (a[k, hi, i] - a[k, lo, i]) * inv_h / (hi - lo)
+        return (a[k, hi, i] - a[k, lo, i]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
     lo = k - 1 if k > 0 else k
     hi = k + 1 if k < nz - 1 else k
     if hi == lo:
         return 0.0
-    return (a[hi, j, i] - a[lo, j, i]) * inv_h / (hi - lo)
+    return (a[hi, j, i] - a[lo, j, i]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
 
 
 @jit(parallel=True)
@@ -202,10 +202,11 @@ class VorticityConfinement:
         self.eps_h = epsilon * grid.h
         self.inv_h = 1.0 / grid.h
         self.per = grid.sides == "periodic"
-        self.work = [np.zeros(grid.shape, dtype=dtype) for _ in range(10)]
+        self.work = [np.zeros(grid.shape, dtype=dtype) for _ in range(7)]
 
     def apply(self, state, dt: float) -> None:
-        cx, cy, cz, ox, oy, oz, mag, fx, fy, fz = self.work
+        cx, cy, cz, ox, oy, oz, mag = self.work
+        fx, fy, fz = cx, cy, cz  # the centre velocity is spent once the vorticity is known
         _centre_velocity(state.u, state.v, state.w, cx, cy, cz)
         per = self.per
         _vorticity(cx, cy, cz, ox, oy, oz, mag, self.inv_h, per, per)
