@@ -58,8 +58,9 @@ def build_run(cfg: DictConfig) -> Run:
     dt = float(cfg.run.dt)
     sc = cfg.scene
     capacity = int(sc.max_particles) if sc.terms.particles else 0
-    state = State(grid, capacity)
-    ctx = dict(grid=grid, dt=dt)
+    dtype = np.dtype(str(cfg.run.precision)).type
+    state = State(grid, capacity, dtype)
+    ctx = dict(grid=grid, dt=dt, dtype=dtype)
     advection = build("advection", cfg.advection, **ctx)
     diffusion = build("diffusion", cfg.diffusion, **ctx)
     pressure = build("pressure", cfg.pressure, **ctx)

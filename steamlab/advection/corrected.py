@@ -24,20 +24,21 @@ class CorrectedScheme:
     SIDES = ("wall", "periodic", "open")
     TOPS = ("open", "wall")
 
-    def __init__(self, params, grid=None, **context) -> None:
+    def __init__(self, params, grid=None, dtype=np.float64, **context) -> None:
         if params.backtrace not in BACKTRACES:
             raise ValueError(f"advection.backtrace={params.backtrace!r} is not supported; "
                              f"allowed: {', '.join(BACKTRACES)}")
         self.params = params
         self._rk2 = int(params.backtrace == "rk2")
         self._scratch: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self.dtype = dtype
         if grid is not None:
             for shp in (grid.shape, grid.shape_u, grid.shape_v, grid.shape_w):
                 self._buffers(shp)
 
     def _buffers(self, shape):
         if shape not in self._scratch:
-            self._scratch[shape] = (np.zeros(shape), np.zeros(shape))
+            self._scratch[shape] = (np.zeros(shape, self.dtype), np.zeros(shape, self.dtype))
         return self._scratch[shape]
 
     def _sl(self, q, off, u, v, w, s, box, out):

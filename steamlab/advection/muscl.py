@@ -157,23 +157,25 @@ class Muscl:
     SIDES = ("wall", "periodic", "open")
     TOPS = ("open", "wall")
 
-    def __init__(self, params: MusclParams, grid=None, **context) -> None:
+    def __init__(self, params: MusclParams, grid=None, dtype=np.float64, **context) -> None:
         if not 0.0 < params.cfl <= 1.0:
             raise ValueError(f"advection.cfl={params.cfl!r} is not allowed: a sub-step CFL bound in (0, 1]")
         if params.max_substeps < 1:
             raise ValueError(f"advection.max_substeps must be >= 1, got {params.max_substeps!r}")
         self.params = params
         self._shape = None
+        self.dtype = dtype
         if grid is not None:
             self._alloc(grid.shape)
 
     def _alloc(self, shape) -> None:
         self._shape = shape
         nz, ny, nx = shape
-        self.q1, self.cur = (np.zeros(shape) for _ in range(2))
-        self.fx = np.zeros((nz, ny, nx + 1))
-        self.fy = np.zeros((nz, ny + 1, nx))
-        self.fz = np.zeros((nz + 1, ny, nx))
+        dt = self.dtype
+        self.q1, self.cur = (np.zeros(shape, dt) for _ in range(2))
+        self.fx = np.zeros((nz, ny, nx + 1), dt)
+        self.fy = np.zeros((nz, ny + 1, nx), dt)
+        self.fz = np.zeros((nz + 1, ny, nx), dt)
         self.partial = np.zeros(shape[0])
 
     def substeps(self, grid, u, v, w, dt) -> int:

@@ -89,6 +89,7 @@ def test_steps_and_overrides_from_the_issue(tmp_path):
         ("run.dt=-0.1", ["run.dt", "-0.1"]),
         ("scene.rho=0", ["scene.rho"]),
         ("advection.cfl=2.0", ["advection.cfl", "(0, 1]"]),
+        ("run.precision=float16", ["run.precision", "float16", "float32"]),
     ],
 )
 def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
