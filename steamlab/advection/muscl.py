@@ -117,16 +117,25 @@ def _fluxes(q, u, v, w, bx, by, opn, inflow, fx, fy, fz):
                 fz[f, j, i] = vel * qf
 
 
+# |q| below this is set to 0 by each stage: the limiter multiplies two differences, and
+# the far edge of a plume decaying into dry air (qv -> 1e-160 and below) made those products
+# subnormal, which made the whole advection of qv 2.7x slower (64^3: 6.4 ms against 2.4 ms).
+# No physics lives at 1e-100 of a field of order 1; the mass so removed is below 1e-100 per cell.
+TINY = 1e-100
+
+
 @jit(parallel=True)
 def _update(base, q, fx, fy, fz, inv_h, a, b, c, out):
-    """out = (a base + b q) + c L(q), L(q) = -(net face outflow) / h from the face fluxes."""
+    """out = (a base + b q) + c L(q), L(q) = -(net face outflow) / h from the face fluxes;
+    values of magnitude below ``TINY`` become 0."""
     nz, ny, nx = q.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
                 net = ((((-fx[k, j, i] + fx[k, j, i + 1]) - fy[k, j, i]) + fy[k, j + 1, i]) - fz[k, j, i]) \
                     + fz[k + 1, j, i]
-                out[k, j, i] = (a * base[k, j, i] + b * q[k, j, i]) + c * (-net * inv_h)
+                val = (a * base[k, j, i] + b * q[k, j, i]) + c * (-net * inv_h)
+                out[k, j, i] = val if not (-TINY < val < TINY) else 0.0
 
 
 @jit(parallel=True)
