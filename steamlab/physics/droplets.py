@@ -75,12 +75,49 @@ def _axis_index(x, inv_h, n):
     return i
 
 
-@jit
-def _sort_by_cell(x, y, z, n, inv_h, nx, ny, nz, cell_of, cell_count, cell_start, order):
-    """Stable counting sort of the first n droplets by cell (serial: O(n + ncells))."""
-    ncells = nx * ny * nz
-    for c in range(ncells + 1):
+@jit(parallel=True)
+def _zero_counts(cell_count):
+    for c in prange(cell_count.shape[0]):
         cell_count[c] = 0
+
+
+@jit(parallel=True)
+def _slab_sums(counts, nz, per_slab, slab_total):
+    """slab_total[k] = sum of the integer counts of slab k's cells (per_slab cells each)."""
+    for k in prange(nz):
+        t = 0
+        for c in range(k * per_slab, (k + 1) * per_slab):
+            t += counts[c]
+        slab_total[k] = t
+
+
+@jit
+def _slab_prefix(slab_total, nz, slab_start):
+    """Exclusive prefix sum over the slabs; returns the total."""
+    s = 0
+    for k in range(nz):
+        slab_start[k] = s
+        s += slab_total[k]
+    return s
+
+
+@jit(parallel=True)
+def _cell_starts(cell_count, nz, per_slab, slab_start, cell_start):
+    """cell_start = exclusive prefix sum of cell_count (each slab from its own start); counts reset."""
+    for k in prange(nz):
+        s = slab_start[k]
+        for c in range(k * per_slab, (k + 1) * per_slab):
+            cell_start[c] = s
+            s += cell_count[c]
+            cell_count[c] = 0
+
+
+@jit
+def _sort_by_cell(x, y, z, n, inv_h, nx, ny, nz, cell_of, cell_count, cell_start, order, slab_total, slab_start):
+    """Stable counting sort of the first n droplets by cell: O(n) serial passes over the droplets,
+    the O(ncells) passes parallel over z-slabs (integer sums: the same for any thread count)."""
+    ncells = nx * ny * nz
+    _zero_counts(cell_count)
     for p in range(n):
         i = _axis_index(x[p], inv_h, nx)
         j = _axis_index(y[p], inv_h, ny)
@@ -88,12 +125,10 @@ def _sort_by_cell(x, y, z, n, inv_h, nx, ny, nz, cell_of, cell_count, cell_start
         c = (k * ny + j) * nx + i
         cell_of[p] = c
         cell_count[c] += 1
-    s = 0
-    for c in range(ncells):
-        cell_start[c] = s
-        s += cell_count[c]
-        cell_count[c] = 0
-    cell_start[ncells] = s
+    _slab_sums(cell_count, nz, nx * ny, slab_total)
+    total = _slab_prefix(slab_total, nz, slab_start)
+    _cell_starts(cell_count, nz, nx * ny, slab_start, cell_start)
+    cell_start[ncells] = total
     for p in range(n):
         c = cell_of[p]
         order[cell_start[c] + cell_count[c]] = p
@@ -104,79 +139,101 @@ def _sort_by_cell(x, y, z, n, inv_h, nx, ny, nz, cell_of, cell_count, cell_start
 def _deposit_steam(m, order, cell_start, vol, steam):
     """steam[cell] = sum of the cell's droplet masses (in index order) / h^3."""
     nz, ny, nx = steam.shape
-    for c in prange(nx * ny * nz):
-        s = 0.0
-        for q in range(cell_start[c], cell_start[c + 1]):
-            s += m[order[q]]
-        i = c % nx
-        j = (c // nx) % ny
-        k = c // (nx * ny)
-        steam[k, j, i] = s / vol
+    for k in prange(nz):
+        for j in range(ny):
+            c0 = (k * ny + j) * nx
+            for i in range(nx):
+                c = c0 + i
+                s = 0.0
+                for q in range(cell_start[c], cell_start[c + 1]):
+                    s += m[order[q]]
+                steam[k, j, i] = s / vol
 
 
 @jit(parallel=True)
 def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q,
-                               pm, vol, seed, step, spawn_count, evap_mass, died, k0):
+                               pm, vol, seed, step, spawn_count, evap_mass, died, k0, slab_evap, slab_died,
+                               slab_spawn):
     """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6).
 
-    Layers k < k0 (the water surface's held values) take no part.
+    Layers k < k0 (the water surface's held values) take no part.  Per z-slab k: the mass
+    evaporated, the droplets emptied and the spawns asked for (``slab_*``, in cell order).
     """
     nz, ny, nx = T.shape
     ghost = _GHOST_FRACTION * pm
-    for c in prange(nx * ny * nz):
-        i = c % nx
-        j = (c // nx) % ny
-        k = c // (nx * ny)
-        spawn_count[c] = 0
-        evap_mass[c] = 0.0
-        died[c] = 0
-        if k < k0:
-            continue
-        qvc = qv[k, j, i]
-        qcc = steam[k, j, i]
-        qs = min(saturation_density(T[k, j, i], S_a, S_b, S_s), qvc + qcc)
-        excess = qvc - qs
-        amount = rate * excess
-        if excess < 0.0:
-            amount = max(amount, -qcc)
-        if amount > 0.0:
-            nf = amount * vol / pm
-            cnt = int(math.floor(nf))
-            if uniform(seed, step, c, 0) < nf - cnt:
-                cnt += 1
-            # never condense more vapour than the cell holds
-            cap = int(math.floor(qvc * vol / pm))
-            if cnt > cap:
-                cnt = cap
-            while cnt > 0 and cnt * pm / vol > qvc:
-                cnt -= 1
-            spawn_count[c] = cnt
-        elif amount < 0.0:
-            remaining = -amount * vol
-            removed = 0.0
-            nd = 0
-            for q in range(cell_start[c], cell_start[c + 1]):
-                if remaining <= 0.0:
-                    break
-                p = order[q]
-                mp = m[p]
-                take = min(mp, remaining)
-                left = mp - take
-                if left <= ghost:
-                    take = mp
-                    left = 0.0
-                m[p] = left
-                removed += take
-                remaining -= take
-                if left == 0.0:
-                    nd += 1
-            if removed > 0.0:
-                r = removed / vol
-                qv[k, j, i] = qvc + r
-                T[k, j, i] -= Q * r
-                steam[k, j, i] = qcc - r
-            evap_mass[c] = removed
-            died[c] = nd
+    for k in prange(nz):
+        se = 0.0
+        sd = 0
+        ss = 0
+        for j in range(ny):
+            for i in range(nx):
+                c = (k * ny + j) * nx + i
+                _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q, pm, vol, seed, step,
+                            spawn_count, evap_mass, died, k0, ghost, k, j, i, c)
+                se += evap_mass[c]
+                sd += died[c]
+                ss += spawn_count[c]
+        slab_evap[k] = se
+        slab_died[k] = sd
+        slab_spawn[k] = ss
+
+
+@jit(inline="always")  # inlined into the prange body (noalias)
+def _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q, pm, vol, seed, step, spawn_count,
+                evap_mass, died, k0, ghost, k, j, i, c):
+    """Cell (k, j, i) (flat index c) of :func:`_phase_evaporate_and_count`."""
+    spawn_count[c] = 0
+    evap_mass[c] = 0.0
+    died[c] = 0
+    if k < k0:
+        return
+    qvc = qv[k, j, i]
+    qcc = steam[k, j, i]
+    if qvc == 0.0 and qcc == 0.0:  # dry and no droplets: q_s = 0, nothing moves (and no exp)
+        return
+    qs = min(saturation_density(T[k, j, i], S_a, S_b, S_s), qvc + qcc)
+    excess = qvc - qs
+    amount = rate * excess
+    if excess < 0.0:
+        amount = max(amount, -qcc)
+    if amount > 0.0:
+        nf = amount * vol / pm
+        cnt = int(math.floor(nf))
+        if uniform(seed, step, c, 0) < nf - cnt:
+            cnt += 1
+        # never condense more vapour than the cell holds
+        cap = int(math.floor(qvc * vol / pm))
+        if cnt > cap:
+            cnt = cap
+        while cnt > 0 and cnt * pm / vol > qvc:
+            cnt -= 1
+        spawn_count[c] = cnt
+    elif amount < 0.0:
+        remaining = -amount * vol
+        removed = 0.0
+        nd = 0
+        for q in range(cell_start[c], cell_start[c + 1]):
+            if remaining <= 0.0:
+                break
+            p = order[q]
+            mp = m[p]
+            take = min(mp, remaining)
+            left = mp - take
+            if left <= ghost:
+                take = mp
+                left = 0.0
+            m[p] = left
+            removed += take
+            remaining -= take
+            if left == 0.0:
+                nd += 1
+        if removed > 0.0:
+            r = removed / vol
+            qv[k, j, i] = qvc + r
+            T[k, j, i] -= Q * r
+            steam[k, j, i] = qcc - r
+        evap_mass[c] = removed
+        died[c] = nd
 
 
 @jit(inline="always")
@@ -191,10 +248,26 @@ def _move_droplet(x, y, z, vx, vy, vz, m, src, dst):
     m[dst] = m[src]
 
 
+@jit(parallel=True)
+def _allocate_slabs(spawn_count, nz, per_slab, slab_start, free, spawn_start, granted):
+    """Each cell's slot range: cells in increasing index, each slab from its own start (the
+    slots granted before it, capped at ``free``), a cell getting at most what is left."""
+    for k in prange(nz):
+        s = slab_start[k]
+        for c in range(k * per_slab, (k + 1) * per_slab):
+            g = min(spawn_count[c], free - s)
+            if g < 0:
+                g = 0
+            spawn_start[c] = s
+            granted[c] = g
+            s += g
+
+
 @jit
-def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count, evap_mass, died,
-                                spawn_start, granted):
-    """Serial: sum the evaporation, delete massless droplets (stable), give each cell its slots.
+def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count, spawn_start, granted,
+                                slab_evap, slab_died, slab_spawn, slab_start, nz):
+    """Sum the evaporation (over the slab sums, in slab order), delete massless droplets (serial,
+    stable), give each cell its slots.
 
     Slots are handed out in increasing cell index; a cell that finds the arrays full
     gets fewer than it asked for.  Returns (n_alive, n_spawn, n_capped, evaporated, n_died).
@@ -202,9 +275,9 @@ def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count
     ncells = spawn_count.shape[0]
     evaporated = 0.0
     n_died = 0
-    for c in range(ncells):
-        evaporated += evap_mass[c]
-        n_died += died[c]
+    for k in range(nz):
+        evaporated += slab_evap[k]
+        n_died += slab_died[k]
     w = n
     if n_died > 0:
         w = 0
@@ -215,19 +288,14 @@ def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count
                 w += 1
         n_died = n - w
     free = capacity - w
-    s = 0
-    n_capped = 0
-    for c in range(ncells):
-        cnt = spawn_count[c]
-        g = min(cnt, free - s)
-        if g < 0:
-            g = 0
-        spawn_start[c] = s
-        granted[c] = g
-        s += g
-        n_capped += cnt - g
-    spawn_start[ncells] = s
-    return w, s, n_capped, evaporated, n_died
+    asked = 0
+    for k in range(nz):  # the slots granted before slab k: min(spawns asked before it, free)
+        slab_start[k] = min(asked, free)
+        asked += slab_spawn[k]
+    given = min(asked, free)
+    _allocate_slabs(spawn_count, nz, ncells // nz, slab_start, free, spawn_start, granted)
+    spawn_start[ncells] = given
+    return w, given, asked - given, evaporated, n_died
 
 
 @jit(parallel=True)
@@ -389,6 +457,9 @@ class DropletPhysics:
         self.granted = np.zeros(ncells, dtype=np.int64)
         self.evap_mass = np.zeros(ncells, dtype=np.float64)
         self.died = np.zeros(ncells, dtype=np.int64)
+        nz = grid.nz
+        self.slab_total, self.slab_start = np.zeros(nz, np.int64), np.zeros(nz, np.int64)
+        self.slab_evap, self.slab_died, self.slab_spawn = np.zeros(nz), np.zeros(nz, np.int64), np.zeros(nz, np.int64)
         # per-droplet fate in move(): 0 stays, 1 left through the top, 2 fell into the water
         self.fate = np.zeros(cap, dtype=np.uint8)
         self._sorted_n = -1
@@ -399,7 +470,7 @@ class DropletPhysics:
         if steam.shape != g.shape:
             raise ValueError(f"deposit: steam has shape {steam.shape}, the grid needs {g.shape}")
         _sort_by_cell(d.x, d.y, d.z, d.n, 1.0 / g.h, g.nx, g.ny, g.nz,
-                      self.cell_of, self.cell_count, self.cell_start, self.order)
+                      self.cell_of, self.cell_count, self.cell_start, self.order, self.slab_total, self.slab_start)
         _deposit_steam(d.m, self.order, self.cell_start, g.cell_volume, steam)
         self._sorted_n = d.n
 
@@ -425,10 +496,11 @@ class DropletPhysics:
         pm = self.particle_mass
         _phase_evaporate_and_count(T, qv, steam, d.m, self.order, self.cell_start, rate,
                                    self.S_a, self.S_b, self.S_s, self.Q, pm, vol, self.seed, int(step),
-                                   self.spawn_count, self.evap_mass, self.died, self.surface_layers)
+                                   self.spawn_count, self.evap_mass, self.died, self.surface_layers,
+                                   self.slab_evap, self.slab_died, self.slab_spawn)
         n0, n_spawn, n_capped, evaporated, n_died = _phase_compact_and_allocate(
-            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, d.capacity, self.spawn_count,
-            self.evap_mass, self.died, self.spawn_start, self.granted)
+            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, d.capacity, self.spawn_count, self.spawn_start,
+            self.granted, self.slab_evap, self.slab_died, self.slab_spawn, self.slab_start, g.nz)
         if n_spawn > 0:
             _phase_spawn(T, qv, steam, u, v, w, d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, n0,
                          self.spawn_start, self.granted, self.Q, pm, g.h, vol, self.seed, int(step),
