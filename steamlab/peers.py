@@ -557,7 +557,8 @@ def poisson(n: int, tol: float = 1e-6, repeats: int = 3) -> dict:
 PEERS = {"taichi": "taichi", "warp": "warp", "phiflow": "phi"}
 
 
-def smoke_rows(sizes, warmup: int, steps: int, full_warmup: int, full_steps: int, only=None) -> list[dict]:
+def smoke_rows(sizes, warmup: int, steps: int, full_warmup: int, full_steps: int, only=None,
+               full_overrides=()) -> list[dict]:
     import importlib.util
 
     import numba
@@ -568,7 +569,7 @@ def smoke_rows(sizes, warmup: int, steps: int, full_warmup: int, full_steps: int
         row = {"size": n}
         row["steamlab_smoke_ms"] = steamlab_step(n, warmup, steps, SMOKE)
         row["steamlab_smoke_like_ms"] = steamlab_step(n, warmup, steps, SMOKE + LIKE)
-        row["steamlab_full_ms"] = steamlab_step(n, full_warmup, full_steps, [])
+        row["steamlab_full_ms"] = steamlab_step(n, full_warmup, full_steps, list(full_overrides))
         for name, mod in PEERS.items():
             if only is not None and name not in only:
                 continue
@@ -589,6 +590,7 @@ def smoke_rows(sizes, warmup: int, steps: int, full_warmup: int, full_steps: int
             if row[f"{name}_ms"] is not None:
                 row[f"{name}_over_steamlab_like"] = row[f"{name}_ms"] / row["steamlab_smoke_like_ms"]
                 row[f"{name}_over_steamlab"] = row[f"{name}_ms"] / row["steamlab_smoke_ms"]
+                row[f"{name}_over_steamlab_full"] = row[f"{name}_ms"] / row["steamlab_full_ms"]
         rows.append(row)
     return rows
 
@@ -604,10 +606,12 @@ def main(a) -> dict:
     out["bandwidth_gb_s"] = stream_triad(a.stream_mb) / 1e9
     print(header(out), flush=True)
     rows = smoke_rows(a.sizes, a.peer_warmup, a.peer_steps, a.warmup, a.steps,
-                      only=set(a.only) if getattr(a, "only", None) else None)
+                      only=set(a.only) if getattr(a, "only", None) else None,
+                      full_overrides=getattr(a, "overrides", ()) or ())
     out["smoke"] = rows
     print("# smoke-only step, median ms (steamlab_smoke: default numerics; _like: semi-Lagrangian + mgpcg tol "
-          f"{TOL}; steamlab_full: the steam step; peer / steamlab_like is the like-for-like ratio)")
+          f"{TOL}; steamlab_full: the steam step with the command's overrides; peer / steamlab_like is the "
+          "like-for-like ratio, peer / steamlab_full the peer's smoke step against steamlab's whole steam step)")
     cols = sorted({c for r in rows for c in r}, key=lambda c: (c != "size", c))
     for r in rows:
         for c in cols:
