@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba
 
 from .cubic import sample_monotone_cubic
-from .interp import axis_index, clamp_index, sample_linear, sample_velocity
+from .interp import axis_index, clamp_index, sample_linear, sample_velocity, trilinear_clamped
 from .jit import jit
 
 # Sample offsets (in cells) of the cell centres and of the u, v, w faces.
@@ -51,34 +51,6 @@ def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2, per=0):
 # sample_linear and departure (bit for bit), written so that numba inlines it whole into the
 # prange body (about 4x faster than the general samplers, whose wrap-around logic and
 # open-side test stay out of the innermost loop).
-
-
-@jit(inline="always")
-def _clamped(f, n):
-    """(i0, i1, t) of fractional index f among n samples, clamped as :func:`clamp_index`."""
-    if f < 0.0:
-        f = 0.0
-    hi = n - 1.0
-    if f > hi:
-        f = hi
-    i0 = min(int(f), max(n - 2, 0))  # f >= 0: truncation is the floor; one sample: i0 = i1 = 0, t = 0
-    return i0, min(i0 + 1, n - 1), f - i0
-
-
-@jit(inline="always")
-def trilinear_clamped(q, fx, fy, fz):
-    """Trilinear value of ``q`` at fractional indices (fx, fy, fz), clamped to the samples."""
-    nz, ny, nx = q.shape
-    i0, i1, tx = _clamped(fx, nx)
-    j0, j1, ty = _clamped(fy, ny)
-    k0, k1, tz = _clamped(fz, nz)
-    c00 = q[k0, j0, i0] * (1.0 - tx) + q[k0, j0, i1] * tx
-    c10 = q[k0, j1, i0] * (1.0 - tx) + q[k0, j1, i1] * tx
-    c01 = q[k1, j0, i0] * (1.0 - tx) + q[k1, j0, i1] * tx
-    c11 = q[k1, j1, i0] * (1.0 - tx) + q[k1, j1, i1] * tx
-    c0 = c00 * (1.0 - ty) + c10 * ty
-    c1 = c01 * (1.0 - ty) + c11 * ty
-    return c0 * (1.0 - tz) + c1 * tz
 
 
 @jit(inline="always")

@@ -79,3 +79,45 @@ def sample_velocity(u, v, w, x, y, z, inv_h, per=0):
     uy = sample_linear(v, 0.5, 0.0, 0.5, x, y, z, inv_h, per)
     uz = sample_linear(w, 0.5, 0.5, 0.0, x, y, z, inv_h, per)
     return ux, uy, uz
+
+
+# ---- walls only (no periodic axis): the same arithmetic as sample_linear (bit for bit), small
+# enough for numba to inline whole into a prange body, where it runs about 4x faster.
+
+
+@jit(inline="always")
+def _clamped(f, n):
+    """(i0, i1, t) of fractional index f among n samples, clamped as :func:`clamp_index`."""
+    if f < 0.0:
+        f = 0.0
+    hi = n - 1.0
+    if f > hi:
+        f = hi
+    i0 = min(int(f), max(n - 2, 0))  # f >= 0: truncation is the floor; one sample: i0 = i1 = 0, t = 0
+    return i0, min(i0 + 1, n - 1), f - i0
+
+
+@jit(inline="always")
+def trilinear_clamped(q, fx, fy, fz):
+    """Trilinear value of ``q`` at fractional indices (fx, fy, fz), clamped to the samples."""
+    nz, ny, nx = q.shape
+    i0, i1, tx = _clamped(fx, nx)
+    j0, j1, ty = _clamped(fy, ny)
+    k0, k1, tz = _clamped(fz, nz)
+    c00 = q[k0, j0, i0] * (1.0 - tx) + q[k0, j0, i1] * tx
+    c10 = q[k0, j1, i0] * (1.0 - tx) + q[k0, j1, i1] * tx
+    c01 = q[k1, j0, i0] * (1.0 - tx) + q[k1, j0, i1] * tx
+    c11 = q[k1, j1, i0] * (1.0 - tx) + q[k1, j1, i1] * tx
+    c0 = c00 * (1.0 - ty) + c10 * ty
+    c1 = c01 * (1.0 - ty) + c11 * ty
+    return c0 * (1.0 - tz) + c1 * tz
+
+
+@jit(inline="always")
+def velocity_clamped(u, v, w, x, y, z, inv_h):
+    """:func:`sample_velocity` for a box without periodic sides, bit for bit."""
+    fx = x * inv_h
+    fy = y * inv_h
+    fz = z * inv_h
+    return (trilinear_clamped(u, fx - 0.0, fy - 0.5, fz - 0.5), trilinear_clamped(v, fx - 0.5, fy - 0.0, fz - 0.5),
+            trilinear_clamped(w, fx - 0.5, fy - 0.5, fz - 0.0))

@@ -8,7 +8,7 @@ import pytest
 from steamlab.advection.muscl import TINY, Muscl, MusclParams
 from steamlab.grid import MacGrid
 from steamlab.kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, departure
-from steamlab.kernels.interp import sample_linear
+from steamlab.kernels.interp import sample_linear, sample_velocity, velocity_clamped
 
 
 @numba.njit
@@ -59,3 +59,28 @@ def test_muscl_flushes_only_values_below_tiny_and_keeps_mass():
     assert np.all(out[:, :, :4] == 0.0)
     assert np.all(out[:, :, 5] > 1e-91)  # the 1e-90 column is advected, not flushed
     assert abs(out.sum() - q.sum()) < 1e-12 * q.sum()
+
+
+@numba.njit
+def _both_samplers(u, v, w, pts, inv_h, out_fast, out_ref):
+    for p in range(pts.shape[0]):
+        a = velocity_clamped(u, v, w, pts[p, 0], pts[p, 1], pts[p, 2], inv_h)
+        b = sample_velocity(u, v, w, pts[p, 0], pts[p, 1], pts[p, 2], inv_h, 0)
+        for c in range(3):
+            out_fast[p, c] = a[c]
+            out_ref[p, c] = b[c]
+
+
+def test_droplet_velocity_fast_sampler_is_bit_identical():
+    """velocity_clamped (drag, walls only) equals sample_velocity inside, on and beyond the box."""
+    nz, ny, nx, h = 7, 5, 9, 0.5
+    rng = np.random.default_rng(8)
+    u = rng.standard_normal((nz, ny, nx + 1))
+    v = rng.standard_normal((nz, ny + 1, nx))
+    w = rng.standard_normal((nz + 1, ny, nx))
+    pts = rng.uniform(-0.3, 1.3, (2000, 3)) * np.array([nx, ny, nz]) * h
+    pts[:10] = 0.0
+    a = np.empty((len(pts), 3))
+    b = np.empty((len(pts), 3))
+    _both_samplers(u, v, w, pts, 1.0 / h, a, b)
+    assert np.array_equal(a, b)
