@@ -28,10 +28,12 @@ run:
   progress: true
   numba_threads: 0
   check_every: 1
+  resume: null          # a checkpoint (or a run directory: its latest) to continue from
 
 output:
   fields_every: 50
   frames_every: 10
+  checkpoint_every: 0   # steps between checkpoints (0: none)
 
 seed: 0
 

@@ -34,6 +34,7 @@ class RunConfig:
     numba_threads: int = 0  # 0: numba's default (all cores)
     check_every: int = 1  # NaN/Inf guard schedule, in steps
     precision: str = "float64"  # float64 | float32: the type of the fields and droplets (solvers work in float64)
+    resume: Optional[str] = None  # a checkpoint file, or a run directory (its latest checkpoint), to continue from
 
 
 @dataclass
@@ -41,6 +42,7 @@ class OutputConfig:
     fields_every: int = 50  # steps between snapshots in fields.nc (0: only the last step)
     frames_every: int = 10  # steps between rendered frames (render=none writes none)
     dir: Optional[str] = None  # default: Hydra's output directory
+    checkpoint_every: int = 0  # steps between checkpoints in checkpoints/ (0: none)
 
 
 @dataclass
@@ -163,6 +165,7 @@ def validate(cfg) -> None:
     _need(r.precision in PRECISIONS, "run.precision", r.precision, "one of " + ", ".join(PRECISIONS))
     _need(o.fields_every >= 0, "output.fields_every", o.fields_every, "an integer >= 0 (0: only the last step)")
     _need(o.frames_every >= 0, "output.frames_every", o.frames_every, "an integer >= 0")
+    _need(o.checkpoint_every >= 0, "output.checkpoint_every", o.checkpoint_every, "an integer >= 0 (0: no checkpoints)")
     _need(s.rho > 0, "scene.rho", s.rho, "a density coefficient > 0")
     _need(s.T_a > 0, "scene.T_a", s.T_a, "an ambient temperature > 0 (buoyancy divides by it)")
     _need(s.C_D >= 0, "scene.C_D", s.C_D, "a drag coefficient >= 0")

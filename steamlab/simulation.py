@@ -27,6 +27,7 @@ from .io.frames import frame_path, make_animation, write_frame
 from .io.netcdf import DiagnosticsWriter, FieldsWriter
 from .io.provenance import provenance
 from .kernels.mac import divergence_max
+from .io.checkpoint import load_checkpoint, restore, save_checkpoint
 from .registry import build
 from .state import State
 from .stepper import Stepper
@@ -48,6 +49,7 @@ class Run:
     state: State
     stepper: Stepper
     render: object
+    checkpoint: dict | None = None  # the loaded run.resume checkpoint, checked against this run
 
 
 def build_run(cfg: DictConfig) -> Run:
@@ -71,7 +73,11 @@ def build_run(cfg: DictConfig) -> Run:
         check_boundaries(kind, cfg[kind].name, plugin, grid)
     stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
                       noise=noise, drag=drag, seed=int(cfg.seed))
-    return Run(cfg, grid, state, stepper, render)
+    ck = None
+    if cfg.run.get("resume"):
+        ck = load_resume(cfg)
+        restore(state, ck)  # refuses a mismatched grid, precision or droplet capacity now
+    return Run(cfg, grid, state, stepper, render, ck)
 
 
 def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
@@ -127,8 +133,13 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
         raise PermissionError(f"output directory {out_dir} is not writable")
     grid, state, stepper = run.grid, run.state, run.stepper
     steps, dt = int(cfg.run.steps), float(cfg.run.dt)
-    attrs = provenance(OmegaConf.to_yaml(cfg, resolve=True), choices or {}, overrides or [], int(cfg.seed))
+    cfg_yaml = OmegaConf.to_yaml(cfg, resolve=True)
+    ck = run.checkpoint
+    attrs = provenance(cfg_yaml, choices or {}, overrides or [], int(cfg.seed))
     attrs["numba_threads"] = numba.get_num_threads()  # timings are comparable only at equal thread counts
+    if ck is not None:
+        attrs["resumed_from"] = str(ck["path"])
+    checkpoint_every = int(cfg.output.get("checkpoint_every", 0))
     names = dict(dg.NAMES, **dg.TIMING_NAMES)
     renderer = run.render if getattr(run.render, "enabled", False) else None
     frames_every = int(cfg.output.frames_every) if renderer is not None else 0
@@ -137,13 +148,20 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs)
     result = {"status": "running", "steps_requested": steps, "steps_completed": 0, "out_dir": str(out_dir)}
     W0 = stepper.initialise()
+    emitted = outflow = 0.0
+    if ck is not None:
+        restore(state, ck)
+        W0, emitted, outflow = ck["loop"]["W0"], ck["loop"]["emitted"], ck["loop"]["outflow"]
+        result["resumed_from"] = str(ck["path"])
+        result["steps_completed"] = state.step
+    first = state.step + 1
     fields_w.write(state)
+    write_result(out_dir, result)  # "running": a run killed later leaves this, not nothing
 
     def render_frame() -> float:
         t0 = time.perf_counter()
         write_frame(renderer.render(grid, state.steam, state.droplets), frame_path(frames_dir, state.step))
         return time.perf_counter() - t0
-    emitted = outflow = 0.0
     values: dict = {}
     timings = {k: [] for k in names if k.startswith("seconds_")}
     inv_h = 1.0 / grid.h
@@ -153,10 +171,10 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     if cfg.run.progress and steps > 0:
         from tqdm import tqdm
 
-        bar = tqdm(total=steps, unit="step", desc=f"steamlab {cfg.scene.name}", dynamic_ncols=True)
+        bar = tqdm(total=steps, initial=first - 1, unit="step", desc=f"steamlab {cfg.scene.name}", dynamic_ncols=True)
     t_loop = time.perf_counter()
     try:
-        for n in range(1, steps + 1):
+        for n in range(first, steps + 1):
             ts = time.perf_counter()
             try:
                 rep = stepper.step(dt)
@@ -213,11 +231,15 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                     raise _unstable(n, state, where, values, cfg)
             if every and n % every == 0 and n != steps:
                 fields_w.write(state)
+            if checkpoint_every and n % checkpoint_every == 0:
+                ck_path = save_checkpoint(out_dir, state, {"W0": W0, "emitted": emitted, "outflow": outflow}, cfg_yaml)
+                result["last_checkpoint"] = str(ck_path)
+                write_result(out_dir, result)
             if bar is not None:
                 bar.update(1)
                 if n % 10 == 0 or n == steps:
                     bar.set_postfix(particles=state.droplets.n, steam=f"{steam:.3g}", refresh=False)
-        if steps > 0:
+        if steps >= first:
             fields_w.write(state)
         if frames_every:
             anim = make_animation(frames_dir, out_dir)
@@ -251,6 +273,31 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
             except Exception as exc:  # a plot must never cost a run its results
                 log.warning("diagnostics.png not written: %s", exc)
     return result
+
+
+# what must match between a checkpoint's run and the run resuming it (the rest, such as
+# run.steps and the output schedule, may change)
+RESUME_KEYS = ("grid", "scene", "advection", "diffusion", "pressure", "noise", "drag", "seed", "run.dt",
+               "run.precision")
+
+
+def load_resume(cfg) -> dict:
+    """The checkpoint named by ``run.resume``, after checking that it can continue this run:
+    the same numerics (``RESUME_KEYS``) and a step before ``run.steps``; else ValueError."""
+    ck = load_checkpoint(cfg.run.resume)
+    old = OmegaConf.create(ck["config"])
+    for key in RESUME_KEYS:
+        a = OmegaConf.select(old, key)
+        b = OmegaConf.select(cfg, key)
+        a = OmegaConf.to_container(a) if OmegaConf.is_config(a) else a
+        b = OmegaConf.to_container(b) if OmegaConf.is_config(b) else b
+        if a != b:
+            raise ValueError(f"run.resume={cfg.run.resume}: the checkpoint was made with {key}={a}, this run has "
+                             f"{key}={b}; a resumed run must keep {', '.join(RESUME_KEYS)}")
+    if ck["step"] >= int(cfg.run.steps):
+        raise ValueError(f"run.resume={cfg.run.resume}: the checkpoint is at step {ck['step']}, so run.steps="
+                         f"{cfg.run.steps} leaves nothing to run; give run.steps > {ck['step']}")
+    return ck
 
 
 def write_result(out_dir: Path, result: dict) -> None:
