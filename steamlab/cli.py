@@ -21,6 +21,18 @@ store()
 log = logging.getLogger("steamlab")
 
 
+def _unwritable(out_dir: Path) -> str | None:
+    """Why ``out_dir`` cannot be created or written into, or None if it can (probed with a file)."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".steamlab-write-probe"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
+
+
 def _task(cfg: DictConfig) -> dict | None:
     from .simulation import SimulationError, build_run, run_simulation, write_result
 
@@ -46,6 +58,14 @@ def _task(cfg: DictConfig) -> dict | None:
             write_result(out_dir, {"status": "failed", "error": str(exc), "steps_completed": 0})
             return None
         raise SystemExit(2)
+    bad_dir = _unwritable(out_dir)
+    if bad_dir:
+        key = "output.dir" if cfg.output.dir else "hydra.run.dir"
+        print(f"steamlab: bad configuration: {key}={out_dir} is not writable ({bad_dir}); give a directory "
+              "steamlab may create and write into", file=sys.stderr)
+        if multirun:
+            return None
+        raise SystemExit(2)
     try:
         result = run_simulation(cfg, out_dir, choices, overrides, run=run)
     except SimulationError as exc:
@@ -65,8 +85,46 @@ def _hydra_main(cfg: DictConfig) -> None:
     _task(cfg)
 
 
+GROUPS = ("advection", "diffusion", "pressure", "noise", "drag", "render", "scene")
+
+
+def _group_choices(group: str) -> list[str]:
+    if group == "scene":
+        from importlib.resources import files
+
+        return sorted(p.name[:-5] for p in files("steamlab.conf").joinpath("scene").iterdir()
+                      if p.name.endswith(".yaml"))
+    from .registry import load_plugins, names
+
+    load_plugins()
+    return sorted(names(group))
+
+
+def bad_group_override(args: list[str]) -> str | None:
+    """The message for an override that gives a config group (a plugin kind or the scene) a
+    value that is not a name (a number, a list, null), which Hydra would answer with a
+    traceback; None if there is none.  Parse errors are left to Hydra, which reports them."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    cand = [a for a in args if "=" in a and not a.startswith("-")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(cand)
+    except Exception:
+        return None
+    for o in parsed:
+        if o.key_or_group in GROUPS and not o.is_sweep_override() and not isinstance(o.value(), str):
+            what = "scene" if o.key_or_group == "scene" else "plugin"
+            return (f"{o.input_line} is not allowed: {o.key_or_group} takes a {what} name; choices: "
+                    f"{', '.join(_group_choices(o.key_or_group))}")
+    return None
+
+
 def main() -> None:
     """``steamlab``: the main job (Hydra app)."""
+    msg = bad_group_override(sys.argv[1:])
+    if msg:
+        print(f"steamlab: bad configuration: {msg}", file=sys.stderr)
+        raise SystemExit(2)
     _hydra_main()
 
 

@@ -90,6 +90,9 @@ def test_steps_and_overrides_from_the_issue(tmp_path):
         ("scene.rho=0", ["scene.rho"]),
         ("advection.cfl=2.0", ["advection.cfl", "(0, 1]"]),
         ("run.precision=float16", ["run.precision", "float16", "float32"]),
+        ("advection=-1", ["advection=-1", "plugin name", "muscl"]),
+        ("scene=3", ["scene=3", "fig3_1"]),
+        ("output.checkpoint_every=-2", ["output.checkpoint_every", "-2"]),
     ],
 )
 def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
@@ -102,3 +105,12 @@ def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
     assert "Traceback" not in text
     assert not (tmp_path / "x" / "diagnostics.nc").exists()
     assert time.perf_counter() - t0 < 120
+
+
+def test_unwritable_output_dir_fails_at_once_naming_the_key(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    r = steamlab("run.steps=2", f"output.dir={blocker / 'sub'}", "run.progress=false", cwd=tmp_path)
+    assert r.returncode == 2
+    assert "output.dir" in r.stderr and "not writable" in r.stderr and str(blocker) in r.stderr
+    assert "Traceback" not in r.stderr + r.stdout
