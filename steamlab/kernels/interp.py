@@ -19,19 +19,23 @@ from .jit import jit
 
 
 @jit(inline="always")
-def clamp_index(f, n):
-    """Clamp fractional index ``f`` to [0, n - 1]; return (i0, t) with f = i0 + t, 0 <= t <= 1, i0 <= n - 2."""
+def _clamped(f, n):
+    """(i0, i1, t) of fractional index f among n samples, clamped to [0, n - 1]: f = i0 + t,
+    0 <= t <= 1, i0 <= n - 2 and i1 = i0 + 1 (one sample: i0 = i1 = 0, t = 0)."""
     if f < 0.0:
         f = 0.0
     hi = n - 1.0
     if f > hi:
         f = hi
-    if n == 1:
-        return 0, 0.0
-    i0 = int(math.floor(f))
-    if i0 > n - 2:
-        i0 = n - 2
-    return i0, f - i0
+    i0 = min(int(f), max(n - 2, 0))  # f >= 0: truncation is the floor; one sample: i0 = i1 = 0, t = 0
+    return i0, min(i0 + 1, n - 1), f - i0
+
+
+@jit(inline="always")
+def clamp_index(f, n):
+    """Clamp fractional index ``f`` to [0, n - 1]; return (i0, t) with f = i0 + t, 0 <= t <= 1, i0 <= n - 2."""
+    i0, _i1, t = _clamped(f, n)
+    return i0, t
 
 
 def periodic_mask(codes) -> int:
@@ -51,8 +55,7 @@ def axis_index(f, n, periodic, off):
         fl = math.floor(f)
         i0 = int(fl) % m
         return i0, (i0 + 1) % m, f - fl
-    i0, t = clamp_index(f, n)
-    return i0, (i0 + 1 if n > 1 else i0), t
+    return _clamped(f, n)
 
 
 @jit(inline="always")
@@ -83,18 +86,6 @@ def sample_velocity(u, v, w, x, y, z, inv_h, per=0):
 
 # ---- walls only (no periodic axis): the same arithmetic as sample_linear (bit for bit), small
 # enough for numba to inline whole into a prange body, where it runs about 4x faster.
-
-
-@jit(inline="always")
-def _clamped(f, n):
-    """(i0, i1, t) of fractional index f among n samples, clamped as :func:`clamp_index`."""
-    if f < 0.0:
-        f = 0.0
-    hi = n - 1.0
-    if f > hi:
-        f = hi
-    i0 = min(int(f), max(n - 2, 0))  # f >= 0: truncation is the floor; one sample: i0 = i1 = 0, t = 0
-    return i0, min(i0 + 1, n - 1), f - i0
 
 
 @jit(inline="always")
