@@ -27,7 +27,8 @@ run:
   dt: 0.1               # grid units; CFL about 0.5 in fig3_1
   progress: true
   numba_threads: 0
-  check_every: 1
+  check_every: 1         # steps between the NaN/Inf and blow-up checks
+  max_cfl: 50.0          # blow-up: a face CFL above this stops the run (0: off)
   resume: null          # a checkpoint (or a run directory: its latest) to continue from
 
 output:

@@ -33,6 +33,7 @@ class RunConfig:
     progress: bool = True  # a progress bar on the terminal
     numba_threads: int = 0  # 0: numba's default (all cores)
     check_every: int = 1  # NaN/Inf guard schedule, in steps
+    max_cfl: float = 50.0  # blow-up guard: stop when the face CFL exceeds it (0: off)
     precision: str = "float64"  # float64 | float32: the type of the fields and droplets (solvers work in float64)
     resume: Optional[str] = None  # a checkpoint file, or a run directory (its latest checkpoint), to continue from
 
@@ -162,6 +163,8 @@ def validate(cfg) -> None:
     _need(r.dt >= 0 and math.isfinite(r.dt), "run.dt", r.dt, "a finite time step >= 0")
     _need(r.numba_threads >= 0, "run.numba_threads", r.numba_threads, "0 (all cores) or a thread count >= 1")
     _need(r.check_every >= 1, "run.check_every", r.check_every, "an integer >= 1")
+    _need(r.max_cfl >= 0 and math.isfinite(r.max_cfl), "run.max_cfl", r.max_cfl,
+          "a CFL number >= 0 beyond which the run counts as blown up (0: off)")
     _need(r.precision in PRECISIONS, "run.precision", r.precision, "one of " + ", ".join(PRECISIONS))
     _need(o.fields_every >= 0, "output.fields_every", o.fields_every, "an integer >= 0 (0: only the last step)")
     _need(o.frames_every >= 0, "output.frames_every", o.frames_every, "an integer >= 0")

@@ -73,6 +73,7 @@ def build_run(cfg: DictConfig) -> Run:
         check_boundaries(kind, cfg[kind].name, plugin, grid)
     stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
                       noise=noise, drag=drag, seed=int(cfg.seed))
+    stepper.check(dt)
     ck = None
     if cfg.run.get("resume"):
         ck = load_resume(cfg)
@@ -91,14 +92,23 @@ def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
         raise ValueError(f"{kind}={name} does not support grid.top={grid.top}; it supports: {', '.join(tops)}")
 
 
-def _cause(name: str, values: dict, cfg) -> str:
+def _cause(where: str, values: dict, cfg) -> str:
+    """The likely causes of a bad step, from the last finite diagnostics and the config."""
     hints = []
     if values.get("cfl", 0.0) > 10:
         hints.append(f"CFL {values['cfl']:.3g} is very large: lower run.dt")
     if values.get("pressure_residual", 0.0) > 1e-2:
         hints.append("the pressure solve did not converge (raise pressure.max_iter)")
-    if cfg.drag.name == "explicit" and cfg.scene.C_D * cfg.run.dt > 1:
+    sc = cfg.scene
+    if cfg.diffusion.name == "explicit" and not cfg.diffusion.get("substep", True):
+        d = max(float(sc.D_t), float(sc.nu), float(sc.D_0) * max(float(sc.T_a), float(sc.T_bottom + sc.T_bottom_noise)))
+        if d * float(cfg.run.dt) / float(cfg.grid.h) ** 2 > 1.0 / 6.0:
+            hints.append("explicit diffusion past its limit D dt / h^2 = 1/6 (set diffusion.substep=true)")
+    if cfg.drag.name == "explicit" and sc.C_D * cfg.run.dt > 1:
         hints.append("stiff drag with drag=explicit (use drag=exponential)")
+    if not hints and where[:2] in ("u ", "v ", "w "):
+        hints.append("a body force too strong for run.dt (scene.k_b / scene.rho, scene.epsilon, scene.wind); "
+                     "try a smaller run.dt")
     if not hints:
         hints.append("a force or source too strong for run.dt; try a smaller run.dt")
     return "; ".join(hints)
@@ -110,9 +120,20 @@ def _unstable(n: int, state: State, where: str, values: dict, cfg, extra: str = 
         f"{_cause(where, values, cfg)}. diagnostics.nc and fields.nc keep every step written before it.{extra}")
 
 
+def _blown_up(n: int, state: State, values: dict, cfg, max_cfl: float) -> SimulationError:
+    name, arr = max((("u", state.u), ("v", state.v), ("w", state.w)), key=lambda c: float(np.abs(c[1]).max()))
+    k, j, i = np.unravel_index(int(np.argmax(np.abs(arr))), arr.shape)
+    hint = _cause(name + " ", {**values, "cfl": 0.0}, cfg)  # the CFL is the symptom here, not a cause
+    return SimulationError(
+        f"run blew up at step {n} (t={state.time:.4g}): face CFL {values['cfl']:.3g} > run.max_cfl={max_cfl:g}, "
+        f"the fastest face {name} at (k={k}, j={j}, i={i}) moves {values['cfl']:.3g} cells per step; likely cause: "
+        f"{hint}. diagnostics.nc and fields.nc keep every step written before it (this one included).")
+
+
 def _bad_field(state: State) -> str | None:
-    for name, arr in (("temperature", state.T), ("vapor", state.qv), ("u", state.u), ("v", state.v),
-                      ("w", state.w), ("pressure", state.p), ("steam", state.steam)):
+    # in the order of the step: a bad velocity spreads into everything it advects
+    for name, arr in (("u", state.u), ("v", state.v), ("w", state.w), ("pressure", state.p),
+                      ("temperature", state.T), ("vapor", state.qv), ("steam", state.steam)):
         if not np.isfinite(arr).all():
             k, j, i = np.argwhere(~np.isfinite(arr))[0]
             return f"{name} at cell (k={k}, j={j}, i={i})"
@@ -167,6 +188,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     inv_h = 1.0 / grid.h
     every = int(cfg.output.fields_every)
     check_every = int(cfg.run.check_every)
+    max_cfl = float(cfg.run.max_cfl)
     bar = None
     if cfg.run.progress and steps > 0:
         from tqdm import tqdm
@@ -180,8 +202,10 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                 rep = stepper.step(dt)
             except (ValueError, ArithmeticError) as exc:
                 where = _bad_field(state)
-                if where is None:
-                    raise
+                if where is None:  # a plugin refused this step (a CFL or stability bound) with finite fields
+                    raise SimulationError(
+                        f"run stopped at step {n} (t={state.time:.4g}): {exc}. diagnostics.nc and fields.nc keep "
+                        "every step written before it.") from exc
                 raise _unstable(n, state, where, values, cfg, f" ({exc})") from exc
             t_step = time.perf_counter() - ts
             emitted += rep.surface_flux
@@ -229,6 +253,8 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                 if bad:
                     where = _bad_field(state) or bad[0]
                     raise _unstable(n, state, where, values, cfg)
+                if max_cfl and values["cfl"] > max_cfl:
+                    raise _blown_up(n, state, values, cfg, max_cfl)
             if every and n % every == 0 and n != steps:
                 fields_w.write(state)
             if checkpoint_every and n % checkpoint_every == 0:

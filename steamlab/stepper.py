@@ -91,6 +91,30 @@ class Stepper:
                 surface_layers=1)
         self.emitter = Emitter(grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise)
 
+    def diffusion_maxima(self) -> dict:
+        """The largest diffusion coefficient (h^2 / time) of each diffused quantity at the start:
+        D_t, D_v = D_0 T at the warmest surface cell, and the viscosity nu."""
+        sc = self.scene
+        out = {}
+        if self.diffuse_T:
+            out["temperature (scene.D_t)"] = float(sc.D_t)
+        if self.diffuse_v:
+            out["vapour (scene.D_0 x T)"] = float(sc.D_0) * max(float(sc.T_a), float(sc.T_bottom + sc.T_bottom_noise))
+        if self.nu > 0.0:
+            out["velocity (scene.nu)"] = self.nu
+        return out
+
+    def check(self, dt: float) -> None:
+        """Refuse, before any work, a dt the diffusion plugin cannot take (its ``check_dt``)."""
+        check_dt = getattr(self.diffusion, "check_dt", None)
+        if check_dt is None:
+            return
+        for what, d_max in self.diffusion_maxima().items():
+            try:
+                check_dt(dt, d_max, self.grid.h)
+            except ValueError as exc:
+                raise ValueError(f"{exc} [diffusion of {what}]") from None
+
     def initialise(self) -> float:
         """Room air at T_a with qv_ambient, at rest, no droplets; the surface layer set. Returns W0."""
         s = self.state

@@ -122,6 +122,12 @@ class Explicit:
             )
         return n_sub
 
+    def check_dt(self, dt: float, d_max: float, h: float) -> None:
+        """Raise DiffusionStabilityError now if a step of dt with coefficients up to d_max would
+        (the build-time check of :meth:`steamlab.stepper.Stepper.check`)."""
+        if dt > 0.0 and d_max > 0.0:
+            self.substeps(dt, d_max, h)
+
     def _buffer(self, q: np.ndarray) -> np.ndarray:
         b = self._scratch.get(q.shape)
         if b is None or b.dtype != q.dtype:

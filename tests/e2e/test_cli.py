@@ -93,11 +93,23 @@ def test_steps_and_overrides_from_the_issue(tmp_path):
         ("advection=-1", ["advection=-1", "plugin name", "muscl"]),
         ("scene=3", ["scene=3", "fig3_1"]),
         ("output.checkpoint_every=-2", ["output.checkpoint_every", "-2"]),
+        # an impossible grid
+        ("grid.shape=[0,8,8]", ["grid.shape", "[0, 8, 8]", "nx must be >= 1"]),
+        ("grid.shape=[8,8]", ["grid.shape", "three cell counts"]),
+        ("grid.h=0", ["grid.h", "positive"]),
+        # a negative coefficient
+        ("scene.D_t=-1", ["scene.D_t", "-1", ">= 0"]),
+        ("scene.alpha=-2", ["scene.alpha", "-2", ">= 0"]),
+        ("run.max_cfl=-1", ["run.max_cfl", "-1", ">= 0"]),
+        # a plugin parameter of the wrong kind, or one the plugin does not have
+        ("pressure=mgpcg pressure.max_iter=abc", ["pressure.max_iter", "abc", "Integer"]),
+        ("advection.cfl=[1,2]", ["advection.cfl", "[1, 2]", "Float"]),
+        ("pressure.tol=1e-3", ["pressure.tol", "FftParams"]),
     ],
 )
 def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
     t0 = time.perf_counter()
-    r = steamlab(override, f"output.dir={tmp_path / 'x'}", cwd=tmp_path)
+    r = steamlab(*override.split(), f"output.dir={tmp_path / 'x'}", cwd=tmp_path)
     assert r.returncode != 0
     text = r.stderr + r.stdout
     for n in needles:

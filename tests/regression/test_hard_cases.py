@@ -55,15 +55,17 @@ def test_muscl_at_cfl_5_substeps(compose):
 
 
 def test_explicit_diffusion_past_its_limit_substeps_or_refuses(compose):
-    """D dt / h^2 = 3 (18 x the 1/6 limit): explicit diffusion sub-steps and stays bounded; with
-    substep=false the run is refused at the first step, naming dt and the limit."""
-    extra = ["scene.D_t=3.0", "scene.D_0=0.0", "scene.terms.particles=false"]
+    """D_t dt / h^2 = 3 (18 x the 1/6 limit): explicit diffusion takes 20 sub-steps and stays
+    bounded (a maximum principle); with substep=false the run is refused when it is built, naming
+    dt and the limit."""
+    extra = ["scene.D_t=30.0", "scene.D_0=0.0", "scene.terms.particles=false"]
     run, _, _ = _run(compose, 10, extra)
+    assert run.stepper.diffusion.substeps(0.1, 30.0, 1.0) == 20
     T = run.state.T
     assert T.max() <= run.cfg.scene.T_bottom + run.cfg.scene.T_bottom_noise + 1e-9
     assert T.min() >= run.cfg.scene.T_a - 1e-9
-    with pytest.raises(ValueError, match="dt"):
-        _run(compose, 1, extra + ["diffusion.substep=false"])
+    with pytest.raises(ValueError, match="forward-Euler limit"):
+        build_run(compose(SMALL + extra + ["diffusion.substep=false"]))
 
 
 def test_stiff_drag_exponential_stable_explicit_refused(compose):
@@ -138,3 +140,20 @@ def test_particle_cap_never_drops_mass(compose):
     W = dg.air_vapor(s.qv) * run.grid.cell_volume + s.droplets.total_mass()
     assert capped > 0.0
     assert abs((W - W0 - emitted + outflow) / (W0 + emitted)) < 0.05
+
+
+ZERO_SOURCES = ["scene.T_bottom=1.0", "scene.T_bottom_noise=0.0", "scene.qv_bottom=0.0", "scene.qv_bottom_noise=0.0",
+                "scene.qv_ambient=0.0"]
+
+
+def test_zero_sources_nothing_happens(compose):
+    """A surface at the room's temperature with no vapour: no buoyancy, no condensation, so after
+    200 steps the air is still exactly at rest at T_a, dry, with no droplets."""
+    run, vmax, _ = _run(compose, 200, ZERO_SOURCES)
+    s, T_a = run.state, run.cfg.scene.T_a
+    assert T_a == 1.0
+    assert vmax == 0.0
+    for k in ("u", "v", "w", "qv", "steam"):
+        assert not getattr(s, k).any(), k
+    assert (s.T == T_a).all()
+    assert s.droplets.n == 0
