@@ -92,6 +92,19 @@ class SceneConfig:
     terms: TermsConfig = field(default_factory=TermsConfig)
 
 
+CASE_OUTCOMES = ("bounded", "refused")
+
+
+@dataclass
+class CaseConfig:
+    """A hard case of the stability study (conf/case/NAME.yaml, ``+case=NAME``): what it tests
+    and the outcome it must have, which steamlab-collect checks."""
+    name: Optional[str] = None
+    description: str = ""
+    expect: Optional[str] = None  # bounded | refused
+    budget_tol: Optional[float] = 1e-8  # largest |water_budget_error| a bounded case may have (null: not checked)
+
+
 @dataclass
 class Config:
     scene: Any = MISSING
@@ -106,6 +119,7 @@ class Config:
     output: OutputConfig = field(default_factory=OutputConfig)
     seed: int = 0
     study: Optional[str] = None  # set by a study's experiment file; steamlab-collect writes its report
+    case: CaseConfig = field(default_factory=CaseConfig)  # set by conf/case/NAME.yaml
 
 
 def store() -> None:
@@ -169,6 +183,11 @@ def validate(cfg) -> None:
     _need(o.fields_every >= 0, "output.fields_every", o.fields_every, "an integer >= 0 (0: only the last step)")
     _need(o.frames_every >= 0, "output.frames_every", o.frames_every, "an integer >= 0")
     _need(o.checkpoint_every >= 0, "output.checkpoint_every", o.checkpoint_every, "an integer >= 0 (0: no checkpoints)")
+    c = cfg.get("case")
+    if c is not None and c.get("expect") is not None:
+        _need(c.expect in CASE_OUTCOMES, "case.expect", c.expect, "one of " + ", ".join(CASE_OUTCOMES))
+    if c is not None and c.get("budget_tol") is not None:
+        _need(c.budget_tol > 0, "case.budget_tol", c.budget_tol, "a relative error > 0, or null (not checked)")
     _need(s.rho > 0, "scene.rho", s.rho, "a density coefficient > 0")
     _need(s.T_a > 0, "scene.T_a", s.T_a, "an ambient temperature > 0 (buoyancy divides by it)")
     _need(s.C_D >= 0, "scene.C_D", s.C_D, "a drag coefficient >= 0")

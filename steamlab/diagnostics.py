@@ -5,12 +5,14 @@ allocation per step).  Definitions (grid units):
 
 - ``steam_mass`` = sum of droplet masses; ``vapor_mass`` = sum(qv) h^3.
 - ``water_budget_error`` = (W - W0 - E + O) / max(W0 + E, tiny) for the water of the
-  air: W = vapour above the surface layer (k >= 1) + all droplets; E the emitted
-  water, the flux through the top of the surface layer (upwind w q plus D_v dq/dz, the
-  surface layer holds the water's fixed values); O the water that left (vapour
-  through the top, droplets through the top or back into the water).  Phase change
-  and diffusion conserve water exactly and the budget closes to round-off without
-  flow; what remains is the mass the (non-conservative) advection scheme creates.
+  whole column: W = all vapour (the surface layer included) + all droplets; E the
+  emitted water, the vapour the surface's reset adds to the surface layer each step
+  (counted exactly); O the water that left (vapour through an open top or side,
+  estimated as the upwind flux w q of the step's velocity; droplets through the top or
+  back into the water, counted exactly).  Phase change, diffusion and a conservative
+  advection scheme (``muscl``) keep water exactly, so in a closed box the budget closes
+  to round-off; with an open top what remains is the outflow estimate's error, and
+  with a non-conservative scheme (semi-Lagrangian, MacCormack, BFECC) the mass it creates.
 - ``kinetic_energy`` = 1/2 sum over faces of (face velocity)^2 h^3 (the MAC energy).
 - ``max_speed`` = max over cells of |v| with v averaged to the centre; ``cfl`` =
   max over faces |component| dt / h.
@@ -37,7 +39,7 @@ from .kernels.jit import jit
 NAMES = {
     "steam_mass": ("1", "total mass of the steam droplets (grid units)"),
     "vapor_mass": ("1", "total water vapour mass, sum of qv h^3 (grid units)"),
-    "water_emitted": ("1", "cumulative water vapour emitted by the surface"),
+    "water_emitted": ("1", "cumulative water vapour the surface gives (its reset of the surface layer)"),
     "water_outflow": ("1", "cumulative water that left: vapour and droplets through the open top or sides, droplets into the water"),
     "water_budget_error": ("1", "relative water budget error (vapour + steam - initial - emitted + outflow) / (initial + emitted)"),
     "particle_count": ("1", "number of live steam droplets"),
@@ -216,25 +218,6 @@ def air_vapor(qv):
             for i in range(nx):
                 s += qv[k, j, i]
     return s
-
-
-@jit
-def surface_vapor_flux(w, qv, T, D_0, h, dt):
-    """Vapour the surface layer gives the air in one step through the face k = 1.
-
-    Upwind advective flux w q (q of the layer the air comes from) plus the diffusive
-    flux D_v (q_0 - q_1) / h with D_v = D_0 T on the face, times h^2 dt.
-    """
-    nz, ny, nx = qv.shape
-    if nz < 2:
-        return 0.0
-    s = 0.0
-    for j in range(ny):
-        for i in range(nx):
-            a = w[1, j, i]
-            q = qv[0, j, i] if a > 0.0 else qv[1, j, i]
-            s += a * q + D_0 * 0.5 * (T[0, j, i] + T[1, j, i]) * (qv[0, j, i] - qv[1, j, i]) / h
-    return s * h * h * dt
 
 
 @jit

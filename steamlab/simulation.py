@@ -208,11 +208,11 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                         "every step written before it.") from exc
                 raise _unstable(n, state, where, values, cfg, f" ({exc})") from exc
             t_step = time.perf_counter() - ts
-            emitted += rep.surface_flux
+            emitted += rep.emitted
             outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
             vapor = dg.field_sum(state.qv) * grid.cell_volume
             steam = state.droplets.total_mass()
-            W = dg.air_vapor(state.qv) * grid.cell_volume + steam
+            W = vapor + steam
             vmax_face = dg.max_face_speed(state.u, state.v, state.w)
             values = {
                 "steam_mass": steam,

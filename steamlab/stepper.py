@@ -45,7 +45,6 @@ class StepReport:
     evaporated: float = 0.0
     capped: float = 0.0
     emitted: float = 0.0
-    surface_flux: float = 0.0
     vapor_out: float = 0.0
     droplets_out: float = 0.0
     droplets_to_water: float = 0.0
@@ -78,6 +77,8 @@ class Stepper:
         # through open sides the room's air comes in (only then is the keyword passed, so
         # schemes that know no inflow still run every other box)
         open_sides = grid.sides == "open"
+        self.open_box = open_sides or grid.top == "open"
+        self.conservative = bool(getattr(advection, "CONSERVATIVE", False))
         self.inflow_T = {"inflow": float(scene.T_a)} if open_sides else {}
         self.inflow_qv = {"inflow": float(scene.qv_ambient)} if open_sides else {}
         self.particles = bool(terms.particles)
@@ -116,7 +117,8 @@ class Stepper:
                 raise ValueError(f"{exc} [diffusion of {what}]") from None
 
     def initialise(self) -> float:
-        """Room air at T_a with qv_ambient, at rest, no droplets; the surface layer set. Returns W0."""
+        """Room air at T_a with qv_ambient, at rest, no droplets; the surface layer set. Returns W0, the
+        water of the whole column (the surface layer included) at the start."""
         s = self.state
         s.T.fill(self.scene.T_a)
         s.qv.fill(self.scene.qv_ambient)
@@ -124,7 +126,7 @@ class Stepper:
             a.fill(0.0)
         s.droplets.n = 0
         self.emitter.apply(s, 0.0)
-        return dg.air_vapor(s.qv) * self.grid.cell_volume
+        return dg.field_sum(s.qv) * self.grid.cell_volume
 
     def step(self, dt: float) -> StepReport:
         s, g, rep = self.state, self.grid, StepReport()
@@ -154,13 +156,16 @@ class Stepper:
         t3 = time.perf_counter()
         sec["velocity"] = t3 - t2
 
-        rep.vapor_out = dg.vapor_outflow(s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2],
-                                         float(self.scene.qv_ambient))
-        rep.surface_flux = dg.surface_vapor_flux(s.w, s.qv, s.T, self.scene.D_0 if self.diffuse_v else 0.0, g.h, dt)
+        if self.open_box and not self.conservative:  # the first-order upwind estimate of the outflow
+            rep.vapor_out = dg.vapor_outflow(s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2],
+                                             float(self.scene.qv_ambient))
+        before = dg.field_sum(s.qv) if self.open_box and self.conservative else 0.0
         self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b, **self.inflow_T)
         s.swap_scalar("T")
         self.advection.advect_scalar(g, s.qv, s.u, s.v, s.w, dt, s.qv_b, **self.inflow_qv)
         s.swap_scalar("qv")
+        if self.open_box and self.conservative:  # exact: what the flux-form scheme let out
+            rep.vapor_out = (before - dg.field_sum(s.qv)) * g.cell_volume
         if self.diffuse_v:  # D_v = D_0 T from the advected temperature, before T diffuses
             _scaled(self.D_coeff, s.T, self.scene.D_0)
             st = self.diffusion.diffuse(g, s.qv, self.D_coeff, dt, s.qv_b)

@@ -507,4 +507,6 @@ def speed_vs_error_report(table, ref_job, why: str, sweep_dir) -> str:
     return "\n".join(lines) + "\n"
 
 
-STUDY_COLLECTORS = {"speed_vs_error": speed_vs_error_collect}
+from .stability import stability_collect  # noqa: E402  (its own module: a different study)
+
+STUDY_COLLECTORS = {"speed_vs_error": speed_vs_error_collect, "stability": stability_collect}

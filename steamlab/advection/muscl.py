@@ -165,6 +165,9 @@ class Muscl:
 
     SIDES = ("wall", "periodic", "open")
     TOPS = ("open", "wall")
+    # flux form: a scalar's total changes only by what crosses the open boundaries (the
+    # stepper's water budget then counts that outflow exactly)
+    CONSERVATIVE = True
 
     def __init__(self, params: MusclParams, grid=None, dtype=np.float64, **context) -> None:
         if not 0.0 < params.cfl <= 1.0:

@@ -22,11 +22,11 @@ def _run(compose, steps, extra=(), dt=None):
     vmax = 0.0
     for _ in range(steps):
         rep = st.step(dt)
-        emitted += rep.surface_flux
+        emitted += rep.emitted
         outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
         vmax = max(vmax, dg.max_centre_speed(run.state.u, run.state.v, run.state.w))
     s = run.state
-    W = dg.air_vapor(s.qv) * run.grid.cell_volume + s.droplets.total_mass()
+    W = dg.field_sum(s.qv) * run.grid.cell_volume + s.droplets.total_mass()
     budget = (W - W0 - emitted + outflow) / max(W0 + emitted, 1e-300)
     for k in ("T", "qv", "steam", "u", "v", "w", "p"):
         assert np.isfinite(getattr(s, k)).all(), k
@@ -51,7 +51,7 @@ def test_muscl_at_cfl_5_substeps(compose):
     """muscl sub-steps to its CFL bound instead of going unstable, and conserves the vapour."""
     run, vmax, budget = _run(compose, 40, ["run.dt=0.5", "diffusion=implicit"])
     assert vmax * 0.5 > 1.0
-    assert abs(budget) < 0.05, budget
+    assert abs(budget) < 1e-8, budget  # implicit diffusion: water kept to its CG tolerance
 
 
 def test_explicit_diffusion_past_its_limit_substeps_or_refuses(compose):
@@ -76,7 +76,7 @@ def test_stiff_drag_exponential_stable_explicit_refused(compose):
     assert d.n > 0
     speed = np.sqrt(d.vx[: d.n] ** 2 + d.vy[: d.n] ** 2 + d.vz[: d.n] ** 2)
     assert np.isfinite(speed).all() and speed.max() < 10.0
-    assert abs(budget) < 0.05
+    assert abs(budget) < 1e-12, budget
     with pytest.raises(ValueError, match="max_kdt"):
         build_run(compose(SMALL + ["scene.C_D=100.0", "scene.beta=1.0", "drag=explicit"]))
 
@@ -87,7 +87,7 @@ def test_alpha_dt_above_one_is_capped_and_conserves_water(compose):
     run, _, budget = _run(compose, 80, ["scene.alpha=50.0"])
     assert run.state.qv.min() >= 0.0
     assert run.state.droplets.n > 0
-    assert abs(budget) < 0.05, budget
+    assert abs(budget) < 1e-12, budget
 
 
 @pytest.mark.parametrize("scene", ["fig3_3", "fig3_4"])
@@ -114,13 +114,13 @@ def test_one_cell_thick_domain(compose):
     """ny = 1: a 2-D slice runs, droplets form, every field stays finite and y-independent."""
     run, _, budget = _run(compose, 80, ["grid.shape=[24,1,20]"])
     assert run.state.v.shape[1] == 2 and np.all(run.state.v == 0.0)
-    assert abs(budget) < 0.05
+    assert abs(budget) < 1e-12, budget
 
 
 @pytest.mark.parametrize("shape", ["[20,9,13]", "[7,15,11]"])
 def test_non_cubic_grids(compose, shape):
     run, _, budget = _run(compose, 60, [f"grid.shape={shape}", "pressure=mgpcg"])
-    assert abs(budget) < 0.05
+    assert abs(budget) < 1e-12, budget
 
 
 def test_particle_cap_never_drops_mass(compose):
@@ -132,14 +132,14 @@ def test_particle_cap_never_drops_mass(compose):
     emitted = outflow = capped = 0.0
     for _ in range(80):
         rep = st.step(0.1)
-        emitted += rep.surface_flux
+        emitted += rep.emitted
         outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
         capped += rep.capped
         assert run.state.droplets.n <= 50
     s = run.state
-    W = dg.air_vapor(s.qv) * run.grid.cell_volume + s.droplets.total_mass()
+    W = dg.field_sum(s.qv) * run.grid.cell_volume + s.droplets.total_mass()
     assert capped > 0.0
-    assert abs((W - W0 - emitted + outflow) / (W0 + emitted)) < 0.05
+    assert abs((W - W0 - emitted + outflow) / (W0 + emitted)) < 1e-12
 
 
 ZERO_SOURCES = ["scene.T_bottom=1.0", "scene.T_bottom_noise=0.0", "scene.qv_bottom=0.0", "scene.qv_bottom_noise=0.0",
