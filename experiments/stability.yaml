@@ -1,6 +1,6 @@
 # @package _global_
 # stability: issue 7's hard cases, each one run of the whole steam model (fig3_1 on 32^3 for
-# 300 steps unless the case says otherwise), with the outcome it must have.
+# 600 steps unless the case says otherwise), with the outcome it must have.
 #
 # Cases:      conf/case/NAME.yaml (one per case, `+case=NAME` on its own reproduces it): CFL 5
 #             with semi-Lagrangian and with muscl; explicit diffusion at 18x its limit,

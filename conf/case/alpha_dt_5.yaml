@@ -8,4 +8,4 @@ case:
 scene:
   alpha: 50.0
 run:
-  steps: 300
+  steps: 600                 # the default run's length

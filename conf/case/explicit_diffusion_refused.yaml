@@ -12,4 +12,4 @@ scene:
 diffusion:
   substep: false
 run:
-  steps: 300
+  steps: 600                 # the default run's length

@@ -10,4 +10,4 @@ case:
 scene:
   D_t: 30.0
 run:
-  steps: 300
+  steps: 600                 # the default run's length

@@ -9,4 +9,4 @@ case:
 grid:
   shape: [40, 18, 27]
 run:
-  steps: 300
+  steps: 600                 # the default run's length

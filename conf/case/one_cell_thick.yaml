@@ -7,4 +7,4 @@ case:
 grid:
   shape: [48, 1, 40]
 run:
-  steps: 300
+  steps: 600                 # the default run's length

@@ -9,4 +9,4 @@ scene:
   max_particles: 200
   particle_mass: 0.01
 run:
-  steps: 300
+  steps: 600                 # the default run's length

@@ -11,4 +11,4 @@ scene:
   C_D: 100.0
   beta: 1.0
 run:
-  steps: 300
+  steps: 600                 # the default run's length

@@ -12,4 +12,4 @@ scene:
   qv_bottom_noise: 0.0
   qv_ambient: 0.0
 run:
-  steps: 300
+  steps: 600                 # the default run's length
