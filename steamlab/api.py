@@ -20,13 +20,90 @@ def compose(overrides: list[str] | None = None) -> DictConfig:
         return hydra_compose(config_name="config", overrides=list(overrides or []))
 
 
-def run(cfg: DictConfig, out_dir: str | Path) -> Path:
-    """Run ``cfg`` into ``out_dir`` (created); returns the directory."""
-    from .simulation import run_simulation
+def run(cfg: DictConfig | list[str] | None = None, out_dir: str | Path | None = None) -> Path:
+    """Run ``cfg`` (a composed config, or a list of overrides to compose) and return its directory.
 
+    The directory is ``out_dir``, else ``cfg.output.dir``, else ``outputs/<date>/<time>`` under
+    the working directory, as on the command line.  Bad input raises before anything is written
+    (ConfigError, PluginError or ValueError, naming the key); a run that goes unstable raises
+    SimulationError after writing what it had."""
+    import datetime as _dt
+
+    from .simulation import build_run, run_simulation
+
+    if cfg is None or isinstance(cfg, (list, tuple)):
+        cfg = compose(list(cfg or []))
+    if out_dir is None:
+        out_dir = cfg.output.get("dir") or Path("outputs") / _dt.datetime.now().strftime("%Y-%m-%d/%H-%M-%S-%f")
     out = Path(out_dir)
-    run_simulation(cfg, out)
+    built = build_run(cfg)
+    run_simulation(cfg, out, run=built)
     return out
+
+
+def _param_rows(params_cls, values: dict) -> dict:
+    import dataclasses
+
+    rows = {}
+    for f in dataclasses.fields(params_cls):
+        if f.name == "name":
+            continue
+        if f.name in values:
+            default = values[f.name]
+        elif f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            default = f.default_factory()  # type: ignore[misc]
+        else:
+            default = None
+        t = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+        rows[f.name] = {"type": t, "default": default}
+    return rows
+
+
+def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
+    """Every registered plugin, by kind and name: its one-line ``doc``, its ``module`` and its
+    ``params`` ({name: {"type", "default"}}), the defaults being those of its config file
+    (``conf/<kind>/<name>.yaml``, or a third-party package's), as ``steamlab <kind>=<name>``
+    composes them.  ``kind`` restricts the listing to one kind."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from .config import store
+    from .registry import KINDS, PluginError, info, names
+
+    if kind is not None and kind not in KINDS:
+        raise PluginError(f"unknown plugin kind {kind!r}; kinds are {', '.join(KINDS)}")
+    store()
+    GlobalHydra.instance().clear()
+    out: dict[str, dict[str, dict]] = {}
+    with initialize_config_module(config_module="steamlab.conf", version_base="1.3"):
+        for k in ([kind] if kind else KINDS):
+            out[k] = {}
+            for name in names(k):
+                pi = info(k, name)
+                try:
+                    values = OmegaConf.to_container(hydra_compose(config_name="config", overrides=[f"{k}={name}"])[k])
+                except Exception:  # registered without a config file: the dataclass's defaults
+                    values = {}
+                out[k][name] = {"doc": pi.doc, "module": pi.cls.__module__, "params": _param_rows(pi.params, values)}
+    GlobalHydra.instance().clear()
+    return out
+
+
+def format_plugins(listing: dict[str, dict[str, dict]]) -> str:
+    """The listing of :func:`plugins` as text, one block per kind."""
+    lines = []
+    for k, plugs in listing.items():
+        lines.append(f"{k} ({len(plugs)}): choose with {k}=NAME, set with {k}.PARAM=VALUE")
+        for name, p in plugs.items():
+            lines.append(f"  {name:18s} {p['doc']}  [{p['module']}]")
+            for pname, row in p["params"].items():
+                lines.append(f"      {pname}: {row['type']} = {row['default']!r}")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def open_run(path: str | Path) -> dict:

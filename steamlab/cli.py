@@ -152,5 +152,52 @@ def render_main(argv=None) -> None:
     print(f"frames and animation in {out}")
 
 
+def plugins_main(argv=None) -> None:
+    """``steamlab-plugins [KIND] [--json]``: every registered plugin with its parameters and defaults."""
+    import argparse
+    import json
+
+    from .api import format_plugins, plugins
+    from .registry import KINDS
+
+    ap = argparse.ArgumentParser(prog="steamlab-plugins",
+                                 description="List every registered plugin (built-in and from installed packages) "
+                                             "with its parameters and their defaults.")
+    ap.add_argument("kind", nargs="?", choices=KINDS, help="only this kind")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of text")
+    a = ap.parse_args(argv)
+    listing = plugins(a.kind)
+    print(json.dumps(listing, indent=2, default=str) if a.json else format_plugins(listing))
+
+
+def export_main(argv=None) -> None:
+    """``steamlab-export RUN_DIR --vdb``: the saved frames as OpenVDB files for Blender and Houdini."""
+    import argparse
+
+    from .io.vdb import GRIDS, VdbUnavailable, export_vdb
+
+    ap = argparse.ArgumentParser(
+        prog="steamlab-export",
+        description="Export a run's saved frames (fields.nc) to the tools artists use: --vdb writes one "
+                    "OpenVDB file per frame with the float grids density (the steam), temperature and vapor.")
+    ap.add_argument("source", help="a run directory or its fields.nc")
+    ap.add_argument("--vdb", action="store_true", help="write OpenVDB files (the one format so far)")
+    ap.add_argument("--out", default=None, help="output directory (default: <run dir>/vdb)")
+    ap.add_argument("--grids", default=",".join(GRIDS),
+                    help=f"comma-separated grids to write, of {', '.join(GRIDS)} (default: all)")
+    a = ap.parse_args(argv)
+    if not a.vdb:
+        ap.error("choose a format: --vdb")
+    try:
+        paths = export_vdb(Path(a.source), Path(a.out) if a.out else None, tuple(g for g in a.grids.split(",") if g))
+    except (ValueError, FileNotFoundError, VdbUnavailable, OSError) as exc:
+        print(f"steamlab-export: {exc}", file=sys.stderr)
+        raise SystemExit(2)
+    if not paths:
+        print("steamlab-export: fields.nc holds no frame", file=sys.stderr)
+        raise SystemExit(2)
+    print(f"{len(paths)} VDB files in {paths[0].parent} ({paths[0].name} ... {paths[-1].name})")
+
+
 if __name__ == "__main__":
     main()
