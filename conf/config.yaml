@@ -18,13 +18,13 @@ defaults:
 
 grid:
   shape: [32, 32, 32]   # [nx, ny, nz]; arrays are (z, y, x)
-  h: 1.0                # cell size, grid units
+  # h: cell size, 1.0 (grid units) by default; set here it would override a scene's units preset
   sides: wall           # wall | periodic | open
   top: open             # open | wall
 
 run:
   steps: 600            # the thesis's claims concern steps 300 and 500
-  dt: 0.1               # grid units; CFL about 0.5 in fig3_1
+  # dt: 0.1 grid units by default (CFL about 0.5 in fig3_1); a scene's units preset may change it
   progress: true
   numba_threads: 0
   check_every: 1         # steps between the NaN/Inf and blow-up checks

@@ -14,6 +14,11 @@ from typing import Any, List, Optional
 
 from omegaconf import MISSING
 
+from .physics.saturation import LAWS
+from .physics.units import register_resolvers
+
+register_resolvers()  # ${steamlab.stokes_rate:...} and the others, for scenes in SI units
+
 
 @dataclass
 class GridConfig:
@@ -64,6 +69,8 @@ class TermsConfig:
 class SceneConfig:
     name: str = MISSING
     description: str = ""
+    units: str = "grid"  # grid (the thesis's dimensionless units) | SI (m, s, K, kg/m^3: scene=physical)
+    saturation: str = "thesis"  # thesis: S_a exp(-S_b / (T + S_s)) | buck: water's, T in K (physics/saturation.py)
     # Table 3.1
     rho: float = 1.0
     k_b: float = 1.5
@@ -88,6 +95,9 @@ class SceneConfig:
     particle_mass: float = 0.01
     max_particles: int = 500_000
     gravity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # the steam's extinction cross-section per unit mass (sigma_t = extinction x steam density), which
+    # the renderer uses unless render.extinction is set: 4 per unit density per cell in grid units
+    extinction: float = 4.0
     wind: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     terms: TermsConfig = field(default_factory=TermsConfig)
 
@@ -137,6 +147,9 @@ def store() -> None:
     except ImportError:
         return
     register()
+
+
+UNITS = ("grid", "SI")
 
 
 class ConfigError(ValueError):
@@ -198,8 +211,18 @@ def validate(cfg) -> None:
           "qv_bottom + qv_bottom_noise * n must stay >= 0 for n in [0, 1]")
     _need(s.nu >= 0 and math.isfinite(s.nu), "scene.nu", s.nu, "a finite kinematic viscosity >= 0 (0: off)")
     _need(s.particle_mass > 0, "scene.particle_mass", s.particle_mass, "a droplet mass > 0")
+    _need(s.extinction >= 0 and math.isfinite(s.extinction), "scene.extinction", s.extinction,
+          "a finite extinction cross-section per unit mass >= 0")
     _need(s.max_particles >= 0, "scene.max_particles", s.max_particles, "an integer >= 0")
     _need(len(s.gravity) == 3, "scene.gravity", list(s.gravity), "a 3-vector [gx, gy, gz]")
     _need(len(s.wind) == 3, "scene.wind", list(s.wind), "a 3-vector [fx, fy, fz]")
     Tmin = min(s.T_a, s.T_bottom, s.T_bottom + s.T_bottom_noise)
-    _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")
+    _need(s.units in UNITS, "scene.units", s.units, "one of " + ", ".join(UNITS))
+    _need(s.saturation in LAWS, "scene.saturation", s.saturation, "one of " + ", ".join(LAWS))
+    if s.saturation == "buck":
+        Tmax = max(s.T_a, s.T_bottom, s.T_bottom + s.T_bottom_noise)
+        _need(200.0 <= Tmin and Tmax <= 400.0, "scene.T_a", s.T_a,
+              f"scene.saturation=buck takes temperatures in kelvin (200 to 400 K), but T_a, T_bottom and "
+              f"T_bottom + T_bottom_noise span {Tmin:g} to {Tmax:g}")
+    else:
+        _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")

@@ -61,6 +61,21 @@ NAMES = {
     "diffusion_substeps": ("1", "explicit diffusion sub-steps this step (max over fields)"),
     "time_model": ("time", "simulation time at the end of the step"),
 }
+# the units of a scene in SI (scene.units = SI): masses in kg, lengths in m, time in s, T in K
+SI_UNITS = {"steam_mass": "kg", "vapor_mass": "kg", "water_emitted": "kg", "water_outflow": "kg",
+            "kinetic_energy": "m5 s-2", "max_speed": "m s-1", "divergence_max": "s-1", "temperature_mean": "K",
+            "condensed_mass": "kg", "evaporated_mass": "kg", "capped_mass": "kg", "time_model": "s"}
+
+
+def names_for(units: str) -> dict[str, tuple[str, str]]:
+    """NAMES with the units of the scene's unit system (``grid`` or ``SI``)."""
+    if units != "SI":
+        return dict(NAMES)
+    return {k: (SI_UNITS.get(k, u), d.replace(" (grid units)", "").replace("(grid units, unit density)",
+                                                                            "(per unit density)"))
+            for k, (u, d) in NAMES.items()}
+
+
 STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
 TIMING_NAMES = {f"seconds_{s}": ("s", f"wall time of the {s.replace('_', ' ')} stage") for s in STAGES}
 TIMING_NAMES["seconds_step"] = ("s", "wall time of the whole step")

@@ -10,6 +10,17 @@ from .grid import MacGrid
 from .io.frames import frame_path, make_animation, write_frame
 
 
+def _scene_extinction(ds) -> float:
+    """The saved run's scene.extinction (from its config in the file's attributes), else 4."""
+    import yaml
+
+    try:
+        cfg = yaml.safe_load(ds.getncattr("config_yaml")) or {}
+        return float(cfg.get("scene", {}).get("extinction", 4.0))
+    except (AttributeError, ValueError, TypeError, yaml.YAMLError):
+        return 4.0
+
+
 def render_saved(source: Path, overrides: list[str], out: Path | None = None, fps: int = 12) -> Path:
     """Render every snapshot of ``source`` (a run directory or a fields.nc) into ``out``."""
     from .api import compose
@@ -26,7 +37,7 @@ def render_saved(source: Path, overrides: list[str], out: Path | None = None, fp
         nz, ny, nx = ds["steam"].shape[1:]
         h = float(ds.getncattr("cell_size")) if "cell_size" in ds.ncattrs() else 1.0
         grid = MacGrid(nx, ny, nz, h)
-        renderer = build("render", cfg.render, grid=grid)
+        renderer = build("render", cfg.render, grid=grid, scene_extinction=_scene_extinction(ds))
         if not getattr(renderer, "enabled", False):
             raise ValueError(f"render={cfg.render.name} draws nothing; use render=raycast")
         steps = ds["step"][:]

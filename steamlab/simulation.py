@@ -68,7 +68,7 @@ def build_run(cfg: DictConfig) -> Run:
     pressure = build("pressure", cfg.pressure, **ctx)
     noise = build("noise", cfg.noise, seed=int(cfg.seed), **ctx)
     drag = build("drag", cfg.drag, C_D=float(sc.C_D), beta=float(sc.beta), **ctx)
-    render = build("render", cfg.render, **ctx)
+    render = build("render", cfg.render, scene_extinction=float(sc.extinction), **ctx)
     for kind, plugin in (("advection", advection), ("diffusion", diffusion), ("pressure", pressure)):
         check_boundaries(kind, cfg[kind].name, plugin, grid)
     stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
@@ -161,12 +161,13 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     if ck is not None:
         attrs["resumed_from"] = str(ck["path"])
     checkpoint_every = int(cfg.output.get("checkpoint_every", 0))
-    names = dict(dg.NAMES, **dg.TIMING_NAMES)
+    si = str(cfg.scene.get("units", "grid")) == "SI"
+    names = dict(dg.names_for("SI" if si else "grid"), **dg.TIMING_NAMES)
     renderer = run.render if getattr(run.render, "enabled", False) else None
     frames_every = int(cfg.output.frames_every) if renderer is not None else 0
     frames_dir = out_dir / "frames"
-    diag_w = DiagnosticsWriter(out_dir / "diagnostics.nc", names, attrs)
-    fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs)
+    diag_w = DiagnosticsWriter(out_dir / "diagnostics.nc", names, attrs, time_units="s" if si else "1")
+    fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs, units="SI" if si else "grid")
     result = {"status": "running", "steps_requested": steps, "steps_completed": 0, "out_dir": str(out_dir)}
     W0 = stepper.initialise()
     emitted = outflow = 0.0

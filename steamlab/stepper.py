@@ -89,7 +89,7 @@ class Stepper:
             self.droplet_physics = DropletPhysics(
                 grid, state.droplets, alpha=scene.alpha, S_a=scene.S_a, S_b=scene.S_b, S_s=scene.S_s,
                 Q=scene.Q if terms.latent_heat else 0.0, particle_mass=scene.particle_mass, seed=seed,
-                surface_layers=1)
+                surface_layers=1, saturation=str(scene.saturation))
         self.emitter = Emitter(grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise)
 
     def diffusion_maxima(self) -> dict:

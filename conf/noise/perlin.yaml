@@ -1,4 +1,4 @@
-# Perlin improved noise (2002) on the emitter; scale: feature size (grid length units), speed: lattice units per unit time
+# Perlin improved noise (2002) on the emitter; scale: feature size (cells), speed: lattice units per unit time
 defaults:
   - /schema/noise/perlin@_here_
   - _self_

@@ -12,7 +12,7 @@ light_dir: [-0.6, 0.35, 0.72]    # toward the sun (normalised): left, behind the
 light: [30.0, 28.8, 27.0]        # sun irradiance, RGB
 ambient: [1.8, 2.2, 3.0]         # sky fluence, RGB, scattered with phase 1/(4 pi)
 g: 0.85                          # Henyey-Greenstein asymmetry (forward scattering)
-extinction: 4.0                  # sigma_t per unit steam density per unit length
+extinction: null                 # sigma_t per unit steam density per unit length; null: scene.extinction
 albedo: 0.99                     # single-scattering albedo
 step: 1.0                        # ray-march step, render cells
 upsample: 1                      # render grid refinement for droplet splatting (integer >= 1)

@@ -29,7 +29,7 @@ class DiagnosticsWriter:
         self.ds.setncatts(attrs)
         self.ds.createDimension("time", None)
         t = self.ds.createVariable("time", "f8", ("time",))
-        _attrs(t, time_units, "simulation time at the end of the step (grid units)")
+        _attrs(t, time_units, "simulation time at the end of the step" + (" (grid units)" if time_units == "1" else ""))
         t.axis = "T"
         s = self.ds.createVariable("step", "i8", ("time",))
         _attrs(s, "1", "step number (1-based)")
@@ -64,13 +64,16 @@ FIELDS = {
     "v": ("v", "v", "h / time", "y velocity on y faces"),
     "w": ("w", "w", "h / time", "z velocity on z faces (z up)"),
 }
+SI_FIELD_UNITS = {"temperature": "K", "vapor": "kg m-3", "steam": "kg m-3", "pressure": "m2 s-2",
+                  "u": "m s-1", "v": "m s-1", "w": "m s-1"}
 DIMS = {"c": ("z_c", "y_c", "x_c"), "u": ("z_c", "y_c", "x_f"), "v": ("z_c", "y_f", "x_c"), "w": ("z_f", "y_c", "x_c")}
 
 
 class FieldsWriter:
     """Snapshots of the 3-D fields along ``time`` (float32 on disk, a field per variable)."""
 
-    def __init__(self, path: Path, grid: MacGrid, attrs: dict, dtype: str = "f4"):
+    def __init__(self, path: Path, grid: MacGrid, attrs: dict, dtype: str = "f4", units: str = "grid"):
+        si = units == "SI"
         self.path = Path(path)
         self.ds = ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         ds.setncatts(attrs)
@@ -82,23 +85,26 @@ class FieldsWriter:
             ds.createDimension(f"{ax}_f", n + 1)
             c = ds.createVariable(f"{ax}_c", "f8", (f"{ax}_c",))
             c[:] = grid.centres(ax)
-            _attrs(c, "h", f"{ax} of cell centres")
+            _attrs(c, "m" if si else "h", f"{ax} of cell centres")
             c.axis = ax.upper()
             f = ds.createVariable(f"{ax}_f", "f8", (f"{ax}_f",))
             f[:] = grid.faces(ax)
-            _attrs(f, "h", f"{ax} of cell faces")
+            _attrs(f, "m" if si else "h", f"{ax} of cell faces")
             f.axis = ax.upper()
             f.c_grid_axis_shift = -0.5
         t = ds.createVariable("time", "f8", ("time",))
-        _attrs(t, "1", "simulation time (grid units)")
+        _attrs(t, "s" if si else "1", "simulation time" if si else "simulation time (grid units)")
         t.axis = "T"
         s = ds.createVariable("step", "i8", ("time",))
         _attrs(s, "1", "step number")
         s2 = ds.createVariable("particle_count", "i8", ("time",))
         _attrs(s2, "1", "number of live steam droplets")
-        for name, (_, loc, units, long_name) in FIELDS.items():
+        for name, (_, loc, unit, long_name) in FIELDS.items():
             v = ds.createVariable(name, dtype, ("time",) + DIMS[loc], zlib=True, complevel=1)
-            _attrs(v, units, long_name)
+            if si:
+                unit, long_name = SI_FIELD_UNITS[name], long_name.replace(" (grid units)", "").replace(
+                    "grid units; ", "").replace(", grid units", "")
+            _attrs(v, unit, long_name)
         self.n = 0
 
     def write(self, state) -> None:

@@ -31,7 +31,7 @@ from steamlab.grid import MacGrid
 from steamlab.kernels.interp import periodic_mask, sample_velocity
 from steamlab.kernels.jit import jit
 from steamlab.physics.rng import uniform
-from steamlab.physics.saturation import saturation_density
+from steamlab.physics.saturation import law_code, saturation_density
 from steamlab.state import Droplets
 
 # A droplet left with less than this fraction of particle_mass after evaporation is
@@ -151,7 +151,7 @@ def _deposit_steam(m, order, cell_start, vol, steam):
 
 
 @jit(parallel=True)
-def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q,
+def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q,
                                pm, vol, seed, step, spawn_count, evap_mass, died, k0, slab_evap, slab_died,
                                slab_spawn):
     """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6).
@@ -168,7 +168,7 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
         for j in range(ny):
             for i in range(nx):
                 c = (k * ny + j) * nx + i
-                _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q, pm, vol, seed, step,
+                _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q, pm, vol, seed, step,
                             spawn_count, evap_mass, died, k0, ghost, k, j, i, c)
                 se += evap_mass[c]
                 sd += died[c]
@@ -179,7 +179,7 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
 
 
 @jit(inline="always")  # inlined into the prange body (noalias)
-def _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q, pm, vol, seed, step, spawn_count,
+def _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q, pm, vol, seed, step, spawn_count,
                 evap_mass, died, k0, ghost, k, j, i, c):
     """Cell (k, j, i) (flat index c) of :func:`_phase_evaporate_and_count`."""
     spawn_count[c] = 0
@@ -191,7 +191,7 @@ def _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, Q, pm, 
     qcc = steam[k, j, i]
     if qvc == 0.0 and qcc == 0.0:  # dry and no droplets: q_s = 0, nothing moves (and no exp)
         return
-    qs = min(saturation_density(T[k, j, i], S_a, S_b, S_s), qvc + qcc)
+    qs = min(saturation_density(T[k, j, i], S_a, S_b, S_s, law), qvc + qcc)
     excess = qvc - qs
     amount = rate * excess
     if excess < 0.0:
@@ -415,7 +415,8 @@ class DropletPhysics:
     """Deposit, phase change and motion of the steam droplets of one run (MODEL.md section 3, stages 1, 2, 6).
 
     ``alpha`` is the condensation rate (1/time, decision 5), ``S_a, S_b, S_s`` the
-    saturation constants of (2.9), ``Q`` the latent heat (temperature rise per unit
+    saturation constants of (2.9) and ``saturation`` its law (``thesis`` or ``buck``,
+    steamlab.physics.saturation), ``Q`` the latent heat (temperature rise per unit
     condensed density), ``particle_mass`` the mass of a new droplet, ``seed`` the
     random seed of the spawn positions, ``surface_layers`` the number of bottom cell layers
     that hold the water surface's fixed values and so take no part in the phase change
@@ -423,7 +424,8 @@ class DropletPhysics:
     """
 
     def __init__(self, grid: MacGrid, droplets: Droplets, alpha: float, S_a: float, S_b: float,
-                 S_s: float, Q: float, particle_mass: float, seed: int, surface_layers: int = 0):
+                 S_s: float, Q: float, particle_mass: float, seed: int, surface_layers: int = 0,
+                 saturation: str = "thesis"):
         fin = math.isfinite
         _check(fin(alpha) and alpha >= 0, "scene.alpha", f"condensation rate must be finite and >= 0, got {alpha!r}")
         _check(fin(S_a) and S_a >= 0, "scene.S_a", f"saturation scale must be finite and >= 0, got {S_a!r}")
@@ -440,6 +442,7 @@ class DropletPhysics:
         self.S_a = float(S_a)
         self.S_b = float(S_b)
         self.S_s = float(S_s)
+        self.law = law_code(saturation)
         self.Q = float(Q)
         self.particle_mass = float(particle_mass)
         self.seed = int(seed)
@@ -495,7 +498,7 @@ class DropletPhysics:
         vol = g.cell_volume
         pm = self.particle_mass
         _phase_evaporate_and_count(T, qv, steam, d.m, self.order, self.cell_start, rate,
-                                   self.S_a, self.S_b, self.S_s, self.Q, pm, vol, self.seed, int(step),
+                                   self.S_a, self.S_b, self.S_s, self.law, self.Q, pm, vol, self.seed, int(step),
                                    self.spawn_count, self.evap_mass, self.died, self.surface_layers,
                                    self.slab_evap, self.slab_died, self.slab_spawn)
         n0, n_spawn, n_capped, evaporated, n_died = _phase_compact_and_allocate(

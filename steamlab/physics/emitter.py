@@ -27,7 +27,8 @@ def _reset_layer(T, qv, T_fix, qv_fix, cell_volume):
 
 
 class Emitter:
-    """Fixed bottom values from the noise plugin; ``apply`` returns the vapour mass emitted."""
+    """Fixed bottom values from the noise plugin, sampled at the cell centres in cell units;
+    ``apply`` returns the vapour mass emitted."""
 
     def __init__(self, grid: MacGrid, noise, T_base: float, T_amp: float, qv_base: float, qv_amp: float):
         if qv_base < 0 or qv_base + min(qv_amp, 0.0) < 0:
@@ -37,7 +38,8 @@ class Emitter:
         self.noise = noise
         self.base = (float(T_base), float(qv_base))
         self.amp = (float(T_amp), float(qv_amp))
-        self.x, self.y = np.meshgrid(grid.centres("x"), grid.centres("y"))  # (ny, nx)
+        # sampled in cell units, so a noise's scale is a number of cells whatever the cell size
+        self.x, self.y = np.meshgrid(grid.centres("x") / grid.h, grid.centres("y") / grid.h)  # (ny, nx)
         self.n = np.zeros((grid.ny, grid.nx))
         self.T_fix = np.zeros((grid.ny, grid.nx))
         self.qv_fix = np.zeros((grid.ny, grid.nx))

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List
+from typing import List, Optional
 
 import numba
 import numpy as np
@@ -60,7 +60,8 @@ class RaycastParams:
     light: List[float] = field(default_factory=lambda: [30.0, 28.8, 27.0])
     ambient: List[float] = field(default_factory=lambda: [1.8, 2.2, 3.0])  # sky fluence (4 pi x radiance)
     g: float = 0.85
-    extinction: float = 4.0  # per unit density per unit length
+    # sigma_t per unit steam density per unit length; None: the scene's (scene.extinction)
+    extinction: Optional[float] = None
     albedo: float = 0.99
     step: float = 1.0  # render cells; 0.5 changes pixels by <= 5/255 at twice the cost
     upsample: int = 1
@@ -393,8 +394,10 @@ class Raycast:
 
     enabled = True
 
-    def __init__(self, params: RaycastParams, grid=None, **context) -> None:
+    def __init__(self, params: RaycastParams, grid=None, scene_extinction: float = 4.0, **context) -> None:
         p = params
+        # the steam's optical cross-section per unit mass: the scene's, unless the render gives one
+        self.extinction = float(scene_extinction if p.extinction is None else p.extinction)
         for key in ("width", "height"):
             v = getattr(p, key)
             _need(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= MAX_PIXELS_PER_SIDE,
@@ -403,7 +406,8 @@ class Raycast:
               "upsample", p.upsample, "an integer >= 1 (render cells per grid cell along each axis)")
         _need(_finite(p.fov) and 0.0 < p.fov < 180.0, "fov", p.fov, "degrees in (0, 180)")
         _need(_finite(p.g) and -1.0 < p.g < 1.0, "g", p.g, "the Henyey-Greenstein asymmetry in (-1, 1)")
-        _need(_finite(p.extinction) and p.extinction >= 0.0, "extinction", p.extinction, "a finite value >= 0")
+        _need(_finite(self.extinction) and self.extinction >= 0.0, "extinction", self.extinction,
+              "a finite value >= 0 (render.extinction, or scene.extinction when it is null)")
         _need(_finite(p.albedo) and 0.0 <= p.albedo <= 1.0, "albedo", p.albedo, "in [0, 1]")
         _need(_finite(p.step) and p.step > 0.0, "step", p.step, "a finite step > 0 (render cells)")
         _need(_finite(p.min_transmittance) and 0.0 <= p.min_transmittance < 1.0, "min_transmittance",
@@ -472,7 +476,7 @@ class Raycast:
         density, h = self._render_grid(grid, density)
         tl = self._volumes[density.shape]
         lx, ly, lz = self.light_dir
-        light_transmittance(density, h, float(self.params.extinction), lx, ly, lz, tl)
+        light_transmittance(density, h, self.extinction, lx, ly, lz, tl)
         return tl
 
     def _render_grid(self, grid, density):
@@ -499,7 +503,7 @@ class Raycast:
         cam, fwd, right, up = self._camera_frame(grid)
         occupied_box(density, h, self._occ)
         render_image(density, tl, h, self._occ, cam, fwd, right, up, math.tan(math.radians(p.fov) / 2.0),
-                     self.light_dir, self.light, self.ambient, self.water, float(p.g), float(p.extinction),
+                     self.light_dir, self.light, self.ambient, self.water, float(p.g), self.extinction,
                      float(p.albedo), float(p.step), float(p.min_transmittance), self.sky, self._rows, self.linear,
                      self.transmittance)
         return self.linear

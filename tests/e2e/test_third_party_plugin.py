@@ -122,10 +122,11 @@ def test_pip_install_lays_out_the_same_entry_points(tmp_path):
     """``pip install`` of the package (offline, no build isolation) installs the config files and
     the entry points the hand-made dist-info imitates; needs a setuptools that builds wheels
     (setuptools >= 70.1, or the wheel package), else it is skipped."""
-    import importlib.util
-
-    if not any(importlib.util.find_spec(m) for m in ("wheel",)) and \
-            importlib.util.find_spec("setuptools.command.bdist_wheel") is None:
+    # asked in a fresh interpreter: importing setuptools here, after other tests' imports,
+    # can trip its distutils shim
+    probe = ("import importlib.util as u, sys; sys.exit(0 if u.find_spec('wheel') or "
+             "u.find_spec('setuptools.command.bdist_wheel') else 1)")
+    if subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=120).returncode != 0:
         pytest.skip("no bdist_wheel here (setuptools < 70.1 without the wheel package): pip cannot build offline")
     target = tmp_path / "target"
     r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-build-isolation", "--no-deps", "--no-index",

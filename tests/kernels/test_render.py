@@ -70,7 +70,8 @@ def test_beer_lambert_through_the_camera(rho):
                       min_transmittance=0.0, **DARK)
     rc = Raycast(p, grid=grid)
     L = rc.render_linear(grid, d)
-    expected = math.exp(-p.extinction * rho * 4 * grid.h)
+    expected = math.exp(-rc.extinction * rho * 4 * grid.h)
+    assert rc.extinction == 4.0  # render.extinction null: the scene's default
     sky = np.array([np.array(p.background_top) * (1 - t) + np.array(p.background_bottom) * t for t in (0, 0.5, 1)])
     np.testing.assert_allclose(L, np.broadcast_to(sky[:, None, :] * expected, L.shape), rtol=1e-2)
     np.testing.assert_allclose(rc.transmittance, expected, rtol=1e-2)
