@@ -137,3 +137,12 @@ def test_pip_install_lays_out_the_same_entry_points(tmp_path):
     text = (info / "entry_points.txt").read_text()
     assert "[steamlab.plugins]" in text and "steamlab_upwind.donor_cell" in text
     assert "[steamlab.conf]" in text and "steamlab_upwind.conf" in text
+
+
+def test_the_plugin_listing_shows_it_with_its_config_defaults(site, tmp_path):
+    r = run(["-c", "from steamlab.cli import plugins_main; plugins_main()", "advection", "--json"], site, tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    listing = json.loads(r.stdout)["advection"]
+    assert "donor_cell" in listing and "muscl" in listing
+    assert listing["donor_cell"]["module"] == "steamlab_upwind.donor_cell"
+    assert listing["donor_cell"]["params"]["cfl"]["default"] == 0.9
