@@ -189,7 +189,8 @@ def export_main(argv=None) -> None:
     if not a.vdb:
         ap.error("choose a format: --vdb")
     try:
-        paths = export_vdb(Path(a.source), Path(a.out) if a.out else None, tuple(g for g in a.grids.split(",") if g))
+        paths = export_vdb(Path(a.source), Path(a.out) if a.out else None, tuple(g for g in a.grids.split(",") if g),
+                           isolate=False)  # this process does nothing else
     except (ValueError, FileNotFoundError, VdbUnavailable, OSError) as exc:
         print(f"steamlab-export: {exc}", file=sys.stderr)
         raise SystemExit(2)

@@ -15,7 +15,10 @@ coordinates (grid units, or metres in a physical scene).  Values are the float32
 ``fields.nc``, unchanged.  Voxels equal to 0 are inactive (sparse); every other voxel is active.
 
 The files are written by ``xuvdb`` (a pure-numpy OpenVDB stream writer; the ``vdb`` extra),
-each to a temporary name and then renamed.
+each to a temporary name and then renamed.  xuvdb starts the quadrants kernel runtime, after
+which numba's parallel kernels in the same process launch about 6 times slower (measured:
+22 us before, 140 us after); :func:`export_vdb` therefore writes in a child process unless
+told otherwise (``steamlab-export``, a process of its own, writes in place).
 """
 from __future__ import annotations
 
@@ -52,16 +55,30 @@ def fields_path(source) -> Path:
     return f
 
 
-def export_vdb(source, out_dir=None, grids=tuple(GRIDS), prefix: str = "steam") -> list[Path]:
+def export_vdb(source, out_dir=None, grids=tuple(GRIDS), prefix: str = "steam", isolate: bool = True) -> list[Path]:
     """Write one .vdb per saved frame of ``source`` (a run directory or its fields.nc) into
-    ``out_dir`` (default ``<run dir>/vdb``); returns the paths, in step order."""
-    import xarray as xr
-
+    ``out_dir`` (default ``<run dir>/vdb``); returns the paths, in step order.  With ``isolate``
+    the writing happens in a child process (see the module docstring)."""
     unknown = [g for g in grids if g not in GRIDS]
     if unknown:
         raise ValueError(f"unknown VDB grid(s) {', '.join(unknown)}; allowed: {', '.join(GRIDS)}")
     f = fields_path(source)
     out = Path(out_dir) if out_dir is not None else f.parent / "vdb"
+    if not isolate:
+        return _export(f, out, tuple(grids), prefix)
+    import importlib.util
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    if importlib.util.find_spec("xuvdb") is None:
+        raise VdbUnavailable("VDB export needs the optional writer xuvdb: pip install 'steamlab[vdb]'")
+    with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+        return pool.submit(_export, f, out, tuple(grids), prefix).result()
+
+
+def _export(f: Path, out: Path, grids: tuple, prefix: str) -> list[Path]:
+    import xarray as xr
+
     xuvdb = _writer()
     written = []
     with xr.open_dataset(f) as ds:

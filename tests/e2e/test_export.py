@@ -3,6 +3,7 @@ reader (tinyvdb, and libopenvdb's own Python module where Debian's python3-openv
 and compared with fields.nc."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -15,7 +16,8 @@ import pytest
 import xarray as xr
 
 tinyvdb = pytest.importorskip("tinyvdb")
-pytest.importorskip("xuvdb")
+if importlib.util.find_spec("xuvdb") is None:  # looked up, not imported: importing it slows numba here
+    pytest.skip("the VDB writer xuvdb (extra 'vdb') is not installed", allow_module_level=True)
 
 ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
 GRIDS = {"density": "steam", "temperature": "temperature", "vapor": "vapor"}
@@ -120,10 +122,14 @@ def test_bad_input_names_what_is_wrong(tmp_path, exported):
 
 
 def test_python_api_and_a_grid_subset(tmp_path, exported):
+    """From Python the writing runs in a child process: this one's numba keeps its speed."""
+    import sys
+
     from steamlab.io.vdb import export_vdb
 
     paths = export_vdb(exported / "fields.nc", tmp_path / "only", grids=("density",))
     assert len(paths) == 3
+    assert "xuvdb" not in sys.modules and "quadrants" not in sys.modules
     with tinyvdb.open(str(paths[0])) as f:
         f.read_grids()
         assert f.grid_count == 1 and f.grid(0).name == "density"

@@ -23,11 +23,13 @@ ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
 KEYS = ["run.dt", "run.steps", "grid.h", "grid.shape", "grid.sides", "grid.top", "scene.rho", "scene.C_D",
         "scene.beta", "scene.alpha", "scene.T_a", "scene.epsilon", "scene.nu", "scene.particle_mass",
         "scene.max_particles", "advection", "advection.cfl", "pressure", "pressure.tol", "diffusion", "noise",
-        "drag", "seed", "output.fields_every", "output.checkpoint_every", "run.precision", "run.check_every", "run.max_cfl", "scene.D_t", "scene.k_b", "diffusion.substep",
+        "drag", "seed", "output.fields_every", "output.checkpoint_every", "run.precision", "run.check_every",
+        "run.max_cfl", "scene.D_t", "scene.k_b", "diffusion.substep", "scene.saturation", "scene.units", "scene.extinction", "render.extinction",
         "scene", "nokey", "scene.nokey"]
 VALUES = st.one_of(
     st.sampled_from(["-1", "0", "1e308", "nan", "inf", "-0.5", "abc", "[1,2]", "[4,4,4]", "[3,2,0]", "null",
-                     "true", "periodic", "open", "wall", "float32", "mgpcg", "muscl", "none", "fig3_3", "''"]),
+                     "true", "periodic", "open", "wall", "float32", "mgpcg", "muscl", "none", "fig3_3", "''",
+                     "buck", "SI", "physical"]),
     st.integers(-5, 40).map(str),
     st.floats(-10, 10, allow_nan=False).map(lambda x: f"{x:.3g}"),
 )
