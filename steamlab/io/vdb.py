@@ -15,10 +15,11 @@ coordinates (grid units, or metres in a physical scene).  Values are the float32
 ``fields.nc``, unchanged.  Voxels equal to 0 are inactive (sparse); every other voxel is active.
 
 The files are written by ``xuvdb`` (a pure-numpy OpenVDB stream writer; the ``vdb`` extra),
-each to a temporary name and then renamed.  xuvdb starts the quadrants kernel runtime, after
-which numba's parallel kernels in the same process launch about 6 times slower (measured:
-22 us before, 140 us after); :func:`export_vdb` therefore writes in a child process unless
-told otherwise (``steamlab-export``, a process of its own, writes in place).
+each to a temporary name and then renamed.  xuvdb starts the quadrants kernel runtime.  Where
+numba runs on the TBB threading layer (a system libtbb present), numba's parallel kernels in the
+same process then launch about 5 times slower (measured: 26 us before, 140 us after; with the
+OpenMP layer, 4.7 us before and after).  :func:`export_vdb` therefore writes in a child process
+unless told otherwise (``steamlab-export``, a process of its own, writes in place).
 """
 from __future__ import annotations
 
