@@ -92,19 +92,18 @@ def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
         raise ValueError(f"{kind}={name} does not support grid.top={grid.top}; it supports: {', '.join(tops)}")
 
 
-def _cause(where: str, values: dict, cfg) -> str:
-    """The likely causes of a bad step, from the last finite diagnostics and the config."""
+def _cause(where: str, values: dict, cfg, d_max: float) -> str:
+    """The likely causes of a bad step, from the last finite diagnostics and the config (``d_max``:
+    the largest diffusion coefficient at the start, Stepper.diffusion_maxima)."""
     hints = []
     if values.get("cfl", 0.0) > 10:
         hints.append(f"CFL {values['cfl']:.3g} is very large: lower run.dt")
     if values.get("pressure_residual", 0.0) > 1e-2:
         hints.append("the pressure solve did not converge (raise pressure.max_iter)")
-    sc = cfg.scene
     if cfg.diffusion.name == "explicit" and not cfg.diffusion.get("substep", True):
-        d = max(float(sc.D_t), float(sc.nu), float(sc.D_0) * max(float(sc.T_a), float(sc.T_bottom + sc.T_bottom_noise)))
-        if d * float(cfg.run.dt) / float(cfg.grid.h) ** 2 > 1.0 / 6.0:
+        if d_max * float(cfg.run.dt) / float(cfg.grid.h) ** 2 > 1.0 / 6.0:
             hints.append("explicit diffusion past its limit D dt / h^2 = 1/6 (set diffusion.substep=true)")
-    if cfg.drag.name == "explicit" and sc.C_D * cfg.run.dt > 1:
+    if cfg.drag.name == "explicit" and cfg.scene.C_D * cfg.run.dt > 1:
         hints.append("stiff drag with drag=explicit (use drag=exponential)")
     if not hints and where[:2] in ("u ", "v ", "w "):
         hints.append("a body force too strong for run.dt (scene.k_b / scene.rho, scene.epsilon, scene.wind); "
@@ -114,16 +113,16 @@ def _cause(where: str, values: dict, cfg) -> str:
     return "; ".join(hints)
 
 
-def _unstable(n: int, state: State, where: str, values: dict, cfg, extra: str = "") -> SimulationError:
+def _unstable(n: int, state: State, where: str, values: dict, cfg, d_max: float, extra: str = "") -> SimulationError:
     return SimulationError(
         f"run went unstable at step {n} (t={state.time:.4g}): non-finite {where}; likely cause: "
-        f"{_cause(where, values, cfg)}. diagnostics.nc and fields.nc keep every step written before it.{extra}")
+        f"{_cause(where, values, cfg, d_max)}. diagnostics.nc and fields.nc keep every step written before it.{extra}")
 
 
-def _blown_up(n: int, state: State, values: dict, cfg, max_cfl: float) -> SimulationError:
+def _blown_up(n: int, state: State, values: dict, cfg, d_max: float, max_cfl: float) -> SimulationError:
     name, arr = max((("u", state.u), ("v", state.v), ("w", state.w)), key=lambda c: float(np.abs(c[1]).max()))
     k, j, i = np.unravel_index(int(np.argmax(np.abs(arr))), arr.shape)
-    hint = _cause(name + " ", {**values, "cfl": 0.0}, cfg)  # the CFL is the symptom here, not a cause
+    hint = _cause(name + " ", {**values, "cfl": 0.0}, cfg, d_max)  # the CFL is the symptom here, not a cause
     return SimulationError(
         f"run blew up at step {n} (t={state.time:.4g}): face CFL {values['cfl']:.3g} > run.max_cfl={max_cfl:g}, "
         f"the fastest face {name} at (k={k}, j={j}, i={i}) moves {values['cfl']:.3g} cells per step; likely cause: "
@@ -190,6 +189,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     every = int(cfg.output.fields_every)
     check_every = int(cfg.run.check_every)
     max_cfl = float(cfg.run.max_cfl)
+    d_max = max(stepper.diffusion_maxima().values(), default=0.0)  # for the guard's likely causes
     bar = None
     if cfg.run.progress and steps > 0:
         from tqdm import tqdm
@@ -207,7 +207,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                     raise SimulationError(
                         f"run stopped at step {n} (t={state.time:.4g}): {exc}. diagnostics.nc and fields.nc keep "
                         "every step written before it.") from exc
-                raise _unstable(n, state, where, values, cfg, f" ({exc})") from exc
+                raise _unstable(n, state, where, values, cfg, d_max, f" ({exc})") from exc
             t_step = time.perf_counter() - ts
             emitted += rep.emitted
             outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
@@ -253,9 +253,9 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                 bad = [k for k in ("vapor_mass", "steam_mass", "kinetic_energy", "temperature_mean") if not math.isfinite(values[k])]
                 if bad:
                     where = _bad_field(state) or bad[0]
-                    raise _unstable(n, state, where, values, cfg)
+                    raise _unstable(n, state, where, values, cfg, d_max)
                 if max_cfl and values["cfl"] > max_cfl:
-                    raise _blown_up(n, state, values, cfg, max_cfl)
+                    raise _blown_up(n, state, values, cfg, d_max, max_cfl)
             if every and n % every == 0 and n != steps:
                 fields_w.write(state)
             if checkpoint_every and n % checkpoint_every == 0:
