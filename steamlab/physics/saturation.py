@@ -77,8 +77,7 @@ def saturation_density_np(T, S_a, S_b, S_s, law=0):
     """Numpy twin of :func:`saturation_density`, elementwise over arrays."""
     T = np.asarray(T, dtype=np.float64)
     if law == 1:
-        return np.vectorize(buck_density.py_func if hasattr(buck_density, "py_func") else buck_density,
-                            otypes=[np.float64])(T)
+        return np.vectorize(buck_density, otypes=[np.float64])(T)
     return S_a * np.exp(-S_b / (T + S_s))
 
 
