@@ -66,6 +66,20 @@ class TermsConfig:
 
 
 @dataclass
+class ShapeConfig:
+    """A solid (``scene.solids``) or the water's footprint (``scene.water``), in fractions of the
+    domain extent (steamlab/physics/solids.py): a box, or a cylinder (a tube when inner > 0)."""
+
+    shape: str = MISSING  # box | cylinder
+    lo: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # box: lower corner (x, y, z)
+    hi: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # box: upper corner
+    centre: List[float] = field(default_factory=lambda: [0.5, 0.5])  # cylinder: the axis (x, y)
+    radius: float = 0.0  # cylinder: outer radius, a fraction of the x extent
+    inner: float = 0.0  # cylinder: inner radius (> 0: a tube, such as a cup's wall)
+    z: List[float] = field(default_factory=lambda: [0.0, 1.0])  # cylinder: bottom and top
+
+
+@dataclass
 class SceneConfig:
     name: str = MISSING
     description: str = ""
@@ -99,6 +113,9 @@ class SceneConfig:
     # the renderer uses unless render.extinction is set: 4 per unit density per cell in grid units
     extinction: float = 4.0
     wind: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # solid obstacles (cells whose centre is inside a shape) and the water surface's footprint (null: the floor)
+    solids: List[ShapeConfig] = field(default_factory=list)
+    water: Optional[ShapeConfig] = None
     terms: TermsConfig = field(default_factory=TermsConfig)
 
 

@@ -60,10 +60,12 @@ NAMES = {
     "capped_mass": ("1", "condensate left as vapour this step for want of droplet capacity"),
     "diffusion_substeps": ("1", "explicit diffusion sub-steps this step (max over fields)"),
     "time_model": ("time", "simulation time at the end of the step"),
+    "solid_face_speed": ("h / time", "largest |normal velocity| on a face of a solid obstacle after the projection "
+                                     "(0: no flow, so no mass, crosses the solids' walls; 0 without solids)"),
 }
 # the units of a scene in SI (scene.units = SI): masses in kg, lengths in m, time in s, T in K
 SI_UNITS = {"steam_mass": "kg", "vapor_mass": "kg", "water_emitted": "kg", "water_outflow": "kg",
-            "kinetic_energy": "m5 s-2", "max_speed": "m s-1", "divergence_max": "s-1", "temperature_mean": "K",
+            "kinetic_energy": "m5 s-2", "max_speed": "m s-1", "solid_face_speed": "m s-1", "divergence_max": "s-1", "temperature_mean": "K",
             "condensed_mass": "kg", "evaporated_mass": "kg", "capped_mass": "kg", "time_model": "s"}
 
 

@@ -15,6 +15,7 @@ MODULES = (
     "steamlab.pressure.jacobi",
     "steamlab.pressure.sor",
     "steamlab.pressure.mgpcg",
+    "steamlab.pressure.masked_iccg",
     "steamlab.noise.perlin",
     "steamlab.noise.none",
     "steamlab.noise.fbm",

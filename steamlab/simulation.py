@@ -21,7 +21,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from . import diagnostics as dg
-from .config import validate
+from .config import ConfigError, validate
+from .physics.solids import SolidsError, build_solids
 from .grid import MacGrid
 from .io.frames import frame_path, make_animation, write_frame
 from .io.netcdf import DiagnosticsWriter, FieldsWriter
@@ -62,17 +63,24 @@ def build_run(cfg: DictConfig) -> Run:
     capacity = int(sc.max_particles) if sc.terms.particles else 0
     dtype = np.dtype(str(cfg.run.precision)).type
     state = State(grid, capacity, dtype)
-    ctx = dict(grid=grid, dt=dt, dtype=dtype)
+    try:
+        solids = build_solids(sc, grid)
+    except SolidsError as exc:
+        raise ConfigError(str(exc)) from None
+    ctx = dict(grid=grid, dt=dt, dtype=dtype, solids=solids)
     advection = build("advection", cfg.advection, **ctx)
     diffusion = build("diffusion", cfg.diffusion, **ctx)
     pressure = build("pressure", cfg.pressure, **ctx)
     noise = build("noise", cfg.noise, seed=int(cfg.seed), **ctx)
     drag = build("drag", cfg.drag, C_D=float(sc.C_D), beta=float(sc.beta), **ctx)
-    render = build("render", cfg.render, scene_extinction=float(sc.extinction), **ctx)
+    render = build("render", cfg.render, scene_extinction=float(sc.extinction),
+                   solid=None if solids is None else solids.cell, **ctx)
     for kind, plugin in (("advection", advection), ("diffusion", diffusion), ("pressure", pressure)):
         check_boundaries(kind, cfg[kind].name, plugin, grid)
+        if solids is not None:
+            check_solids(kind, cfg[kind].name, plugin)
     stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
-                      noise=noise, drag=drag, seed=int(cfg.seed))
+                      noise=noise, drag=drag, seed=int(cfg.seed), solids=solids)
     stepper.check(dt)
     ck = None
     if cfg.run.get("resume"):
@@ -90,6 +98,17 @@ def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
         raise ValueError(f"{kind}={name} does not support grid.sides={grid.sides}; it supports: {', '.join(sides)}")
     if grid.top not in tops:
         raise ValueError(f"{kind}={name} does not support grid.top={grid.top}; it supports: {', '.join(tops)}")
+
+
+def check_solids(kind: str, name: str, plugin) -> None:
+    """Refuse a plugin that cannot honour solid obstacles (class attribute ``SOLIDS = True``)."""
+    if getattr(plugin, "SOLIDS", False):
+        return
+    from .registry import names, info
+
+    able = [n for n in names(kind) if getattr(info(kind, n).cls, "SOLIDS", False)]
+    raise ValueError(f"{kind}={name} does not honour solid obstacles (scene.solids); the {kind} plugins that do: "
+                     f"{', '.join(able) or 'none'}")
 
 
 def _cause(where: str, values: dict, cfg, d_max: float) -> str:
@@ -238,6 +257,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
                 "evaporated_mass": rep.evaporated,
                 "capped_mass": rep.capped,
                 "diffusion_substeps": rep.diffusion_substeps,
+                "solid_face_speed": rep.solid_face_speed,
                 "time_model": state.time,
                 "seconds_step": t_step,
             }

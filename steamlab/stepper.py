@@ -8,6 +8,10 @@
 5. drag          droplet velocity by drag toward the air and gravity (2.10)
 6. motion        droplet positions; leavers through open boundaries or into the water removed
 
+Solid obstacles (``solids``, steamlab.physics.solids) are honoured by the plugins that declare
+``SOLIDS = True`` (the run refuses the others), by the droplets (no phase change in a solid
+cell, motion stopped at its walls) and by the emitter (only the water's bottom cells emit).
+
 A term switched off in the scene is not in the stage lists at all, so it costs nothing.
 """
 from __future__ import annotations
@@ -21,6 +25,7 @@ from . import diagnostics as dg
 from .kernels.jit import jit
 from .grid import MacGrid
 from .physics.emitter import Emitter
+from .physics.solids import max_closed_face_speed
 from .physics.forces import Buoyancy, ExternalForce, VorticityConfinement
 from .state import State
 from .types import SolveStats
@@ -48,12 +53,14 @@ class StepReport:
     vapor_out: float = 0.0
     droplets_out: float = 0.0
     droplets_to_water: float = 0.0
+    solid_face_speed: float = 0.0
 
 
 class Stepper:
     """Holds the plugins and the physics objects of a run and advances a State by dt."""
 
-    def __init__(self, grid: MacGrid, scene, state: State, *, advection, diffusion, pressure, noise, drag, seed: int):
+    def __init__(self, grid: MacGrid, scene, state: State, *, advection, diffusion, pressure, noise, drag, seed: int,
+                 solids=None):
         self.grid = grid
         self.scene = scene
         self.state = state
@@ -72,6 +79,10 @@ class Stepper:
         self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
         self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
         self.nu = float(scene.nu) if terms.viscosity else 0.0  # MODEL.md decision 10: off unless nu > 0
+        self.solids = solids
+        if solids is not None and self.nu > 0.0:
+            raise ValueError(f"scene.nu={self.nu:g} with scene.solids is not supported: viscosity has no no-slip "
+                             "condition at the solids' walls yet; set scene.nu=0 (the thesis's inviscid air)")
         self.D_coeff = grid.zeros("c", state.dtype) if self.diffuse_v else None
         self.gravity = tuple(float(g) for g in scene.gravity)
         # through open sides the room's air comes in (only then is the keyword passed, so
@@ -89,8 +100,9 @@ class Stepper:
             self.droplet_physics = DropletPhysics(
                 grid, state.droplets, alpha=scene.alpha, S_a=scene.S_a, S_b=scene.S_b, S_s=scene.S_s,
                 Q=scene.Q if terms.latent_heat else 0.0, particle_mass=scene.particle_mass, seed=seed,
-                surface_layers=1, saturation=str(scene.saturation))
-        self.emitter = Emitter(grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise)
+                surface_layers=1, saturation=str(scene.saturation), solids=solids)
+        self.emitter = Emitter(grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise,
+                               water=None if solids is None else solids.water)
 
     def diffusion_maxima(self) -> dict:
         """The largest diffusion coefficient (h^2 / time) of each diffused quantity at the start:
@@ -153,6 +165,9 @@ class Stepper:
                 rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
             s.swap_velocity()
         rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p)
+        if self.solids is not None:
+            so = self.solids
+            rep.solid_face_speed = max_closed_face_speed(s.u, s.v, s.w, so.fu, so.fv, so.fw)
         t3 = time.perf_counter()
         sec["velocity"] = t3 - t2
 

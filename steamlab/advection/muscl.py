@@ -168,6 +168,8 @@ class Muscl:
     # flux form: a scalar's total changes only by what crosses the open boundaries (the
     # stepper's water budget then counts that outflow exactly)
     CONSERVATIVE = True
+    # flux form: with the solids' faces at zero velocity (the masked projection) nothing crosses them
+    SOLIDS = True
 
     def __init__(self, params: MusclParams, grid=None, dtype=np.float64, **context) -> None:
         if not 0.0 < params.cfl <= 1.0:

@@ -21,6 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from numba import prange
+
+from ..grid import PERIODIC
 from ..kernels.jit import jit
 from ..registry import register
 from ..types import SolveStats
@@ -67,6 +70,54 @@ def coeff_range(coeff):
     return lo, hi
 
 
+@jit(inline="always")
+def _flux(x, c, d, var, xc, cc, kn, jn, i_n):
+    df = 0.5 * (cc + c[kn, jn, i_n]) if var else d
+    return df * (x[kn, jn, i_n] - xc)
+
+
+@jit(parallel=True)
+def masked_step(x, c, d, var, lam, solid, fu, fv, fw, bx, by, out):
+    """One forward-Euler step of a cell array around solids: the flux through an open face between two
+    fluid cells (or across a periodic side) is D_f (x_nb - x), D_f the two cells' mean (``c`` if
+    ``var``, else ``d``); every other face carries none; lam = dt / h^2."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                xc = x[k, j, i]
+                if solid[k, j, i]:
+                    out[k, j, i] = xc
+                    continue
+                cc = c[k, j, i] if var else d
+                s = 0.0
+                if i > 0:
+                    if fu[k, j, i]:
+                        s += _flux(x, c, d, var, xc, cc, k, j, i - 1)
+                elif bx == PERIODIC and nx > 1 and fu[k, j, 0]:
+                    s += _flux(x, c, d, var, xc, cc, k, j, nx - 1)
+                if i < nx - 1:
+                    if fu[k, j, i + 1]:
+                        s += _flux(x, c, d, var, xc, cc, k, j, i + 1)
+                elif bx == PERIODIC and nx > 1 and fu[k, j, nx]:
+                    s += _flux(x, c, d, var, xc, cc, k, j, 0)
+                if j > 0:
+                    if fv[k, j, i]:
+                        s += _flux(x, c, d, var, xc, cc, k, j - 1, i)
+                elif by == PERIODIC and ny > 1 and fv[k, 0, i]:
+                    s += _flux(x, c, d, var, xc, cc, k, ny - 1, i)
+                if j < ny - 1:
+                    if fv[k, j + 1, i]:
+                        s += _flux(x, c, d, var, xc, cc, k, j + 1, i)
+                elif by == PERIODIC and ny > 1 and fv[k, ny, i]:
+                    s += _flux(x, c, d, var, xc, cc, k, 0, i)
+                if k > 0 and fw[k, j, i]:
+                    s += _flux(x, c, d, var, xc, cc, k - 1, j, i)
+                if k < nz - 1 and fw[k + 1, j, i]:
+                    s += _flux(x, c, d, var, xc, cc, k + 1, j, i)
+                out[k, j, i] = xc + lam * s
+
+
 def stability_limit(h: float, d_max: float, weight: float = 6.0) -> float:
     """Forward-Euler limit in 3-D, dt_lim = h^2 / (weight D_max) (inf for D_max = 0); weight 6 without
     Dirichlet faces (see :attr:`steamlab.diffusion.bc.Rules.weight`)."""
@@ -88,8 +139,9 @@ class Explicit:
 
     SIDES = ("wall", "periodic", "open")
     TOPS = ("open", "wall")
+    SOLIDS = True  # scalars only: viscosity with solids is refused by the stepper
 
-    def __init__(self, params: ExplicitParams, grid=None, dt=None, **context) -> None:
+    def __init__(self, params: ExplicitParams, grid=None, dt=None, solids=None, **context) -> None:
         if not (0.0 < params.safety <= 1.0):
             raise ValueError(f"diffusion.safety must be in (0, 1], got {params.safety!r}")
         if int(params.max_substeps) != params.max_substeps or params.max_substeps < 1:
@@ -99,6 +151,7 @@ class Explicit:
         if grid is not None:
             self._scratch[grid.shape] = grid.zeros("c")
         self._rules = RulesCache()
+        self.solids = solids
 
     def substeps(self, dt: float, d_max: float, h: float, weight: float = 6.0) -> int:
         """Number of sub-steps for dt by the rule above; raises DiffusionStabilityError."""
@@ -166,10 +219,18 @@ class Explicit:
         lam = (dt / n_sub) / (h * h)
         scratch = self._buffer(q) if n_sub > 1 else None
         src = q
+        masked = self.solids is not None and loc == "c" and bc is None
+        if masked:
+            sol = self.solids
+            c_arr = q if scalar else coeff
         for s in range(n_sub):
             # ping-pong so that the last sub-step writes into out
             dst = out if (n_sub - 1 - s) % 2 == 0 else scratch
-            apply_stencil(rules, src, coeff, lam, lam, dst)
+            if masked:
+                masked_step(src, c_arr, d_max, not scalar, lam, sol.cell, sol.fu, sol.fv, sol.fw,
+                            grid.codes[0], grid.codes[1], dst)
+            else:
+                apply_stencil(rules, src, coeff, lam, lam, dst)
             src = dst
         if rules.axis >= 0:
             boundary_nodes(out, rules.axis, rules.node_mode, rules.node_value)

@@ -21,6 +21,7 @@ class NoDiffusion:
 
     SIDES = ("wall", "periodic", "open")
     TOPS = ("open", "wall")
+    SOLIDS = True
 
     def __init__(self, params: NoDiffusionParams, grid=None, dt=None, **context) -> None:
         self.params = params

@@ -153,10 +153,11 @@ def _deposit_steam(m, order, cell_start, vol, steam):
 @jit(parallel=True)
 def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q,
                                pm, vol, seed, step, spawn_count, evap_mass, died, k0, slab_evap, slab_died,
-                               slab_spawn):
+                               slab_spawn, solid, has_solid):
     """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6).
 
-    Layers k < k0 (the water surface's held values) take no part.  Per z-slab k: the mass
+    Layers k < k0 (the water surface's held values) and solid cells (``solid``, if ``has_solid``)
+    take no part.  Per z-slab k: the mass
     evaporated, the droplets emptied and the spawns asked for (``slab_*``, in cell order).
     """
     nz, ny, nx = T.shape
@@ -169,7 +170,8 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
             for i in range(nx):
                 c = (k * ny + j) * nx + i
                 _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q, pm, vol, seed, step,
-                            spawn_count, evap_mass, died, k0, ghost, k, j, i, c)
+                            spawn_count, evap_mass, died, k0, ghost, k, j, i, c,
+                            has_solid and solid[k, j, i] != 0)
                 se += evap_mass[c]
                 sd += died[c]
                 ss += spawn_count[c]
@@ -180,12 +182,12 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
 
 @jit(inline="always")  # inlined into the prange body (noalias)
 def _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q, pm, vol, seed, step, spawn_count,
-                evap_mass, died, k0, ghost, k, j, i, c):
+                evap_mass, died, k0, ghost, k, j, i, c, in_solid):
     """Cell (k, j, i) (flat index c) of :func:`_phase_evaporate_and_count`."""
     spawn_count[c] = 0
     evap_mass[c] = 0.0
     died[c] = 0
-    if k < k0:
+    if k < k0 or in_solid:
         return
     qvc = qv[k, j, i]
     qcc = steam[k, j, i]
@@ -380,6 +382,70 @@ def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate):
             fate[p] = 0
 
 
+@jit(inline="always")
+def _in_solid(solid, px, py, pz, inv_h):
+    nz, ny, nx = solid.shape
+    i = min(max(int(math.floor(px * inv_h)), 0), nx - 1)
+    j = min(max(int(math.floor(py * inv_h)), 0), ny - 1)
+    k = min(max(int(math.floor(pz * inv_h)), 0), nz - 1)
+    return solid[k, j, i] != 0
+
+
+@jit(parallel=True)
+def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, h):
+    """:func:`_advance` around solid cells: the move is split into sub-moves of at most one cell
+    per axis (so no wall is tunnelled through), each made axis by axis; an axis whose move would
+    end in a solid cell is not moved and its velocity is zeroed (an inelastic stop at the wall).
+    A droplet that starts outside the solids therefore never ends inside one."""
+    inv_h = 1.0 / h
+    for p in prange(n):
+        px, py, pz = x[p], y[p], z[p]
+        vxp, vyp, vzp = vx[p], vy[p], vz[p]
+        dist = max(abs(vxp), abs(vyp), abs(vzp)) * dt * inv_h
+        nsub = max(1, int(math.ceil(dist)))
+        sdt = dt / nsub
+        f = 0
+        for _s in range(nsub):
+            qx, qvx, out_x = _side(px + vxp * sdt, vxp, Lx, bs)
+            if out_x:
+                f = 1
+                break
+            if _in_solid(solid, qx, py, pz, inv_h):
+                vxp = 0.0
+            else:
+                px, vxp = qx, qvx
+            qy, qvy, out_y = _side(py + vyp * sdt, vyp, Ly, bs)
+            if out_y:
+                f = 1
+                break
+            if _in_solid(solid, px, qy, pz, inv_h):
+                vyp = 0.0
+            else:
+                py, vyp = qy, qvy
+            qz = pz + vzp * sdt
+            qvz = vzp
+            if qz > Lz and bt == 0:
+                qz = max(2.0 * Lz - qz, 0.0)
+                qvz = 0.0
+            if qz >= Lz and bt == 2:
+                f = 1
+                break
+            if qz < 0.0:
+                f = 2
+                break
+            if _in_solid(solid, px, py, qz, inv_h):
+                vzp = 0.0
+            else:
+                pz, vzp = qz, qvz
+        x[p] = px
+        y[p] = py
+        z[p] = pz
+        vx[p] = vxp
+        vy[p] = vyp
+        vz[p] = vzp
+        fate[p] = f
+
+
 @jit
 def _compact_leavers(x, y, z, vx, vy, vz, m, n, fate):
     """Serial stable compaction of the droplets with fate 0; returns (n_alive, top_mass, top_count, water_mass, water_count)."""
@@ -425,7 +491,7 @@ class DropletPhysics:
 
     def __init__(self, grid: MacGrid, droplets: Droplets, alpha: float, S_a: float, S_b: float,
                  S_s: float, Q: float, particle_mass: float, seed: int, surface_layers: int = 0,
-                 saturation: str = "thesis"):
+                 saturation: str = "thesis", solids=None):
         fin = math.isfinite
         _check(fin(alpha) and alpha >= 0, "scene.alpha", f"condensation rate must be finite and >= 0, got {alpha!r}")
         _check(fin(S_a) and S_a >= 0, "scene.S_a", f"saturation scale must be finite and >= 0, got {S_a!r}")
@@ -447,6 +513,9 @@ class DropletPhysics:
         self.particle_mass = float(particle_mass)
         self.seed = int(seed)
         self.surface_layers = int(surface_layers)
+        # solid obstacles (steamlab.physics.solids): no phase change in them, droplets stopped at them
+        self.has_solid = solids is not None
+        self.solid = solids.cell if solids is not None else np.zeros((1, 1, 1), np.uint8)
         ncells = grid.ncells
         cap = droplets.capacity
         # counting sort of the droplets by cell (valid from deposit() to the next phase_change()/move())
@@ -500,7 +569,7 @@ class DropletPhysics:
         _phase_evaporate_and_count(T, qv, steam, d.m, self.order, self.cell_start, rate,
                                    self.S_a, self.S_b, self.S_s, self.law, self.Q, pm, vol, self.seed, int(step),
                                    self.spawn_count, self.evap_mass, self.died, self.surface_layers,
-                                   self.slab_evap, self.slab_died, self.slab_spawn)
+                                   self.slab_evap, self.slab_died, self.slab_spawn, self.solid, self.has_solid)
         n0, n_spawn, n_capped, evaporated, n_died = _phase_compact_and_allocate(
             d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, d.capacity, self.spawn_count, self.spawn_start,
             self.granted, self.slab_evap, self.slab_died, self.slab_spawn, self.slab_start, g.nz)
@@ -517,13 +586,17 @@ class DropletPhysics:
         (``top_mass``, ``top_count``) or falling below z = 0 (``water_*``).
 
         Walls reflect the position back inside [0, L] and zero the normal velocity;
-        periodic sides wrap it.
+        periodic sides wrap it; solid obstacles stop it (:func:`_advance_solid`).
         """
         d, g = self.droplets, self.grid
         self._sorted_n = -1
         Lx, Ly, Lz = g.extent
         bs, _by, bt = g.codes
-        _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate)
+        if self.has_solid:
+            _advance_solid(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate,
+                           self.solid, g.h)
+        else:
+            _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate)
         n, top_mass, top_count, water_mass, water_count = _compact_leavers(
             d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, self.fate)
         d.n = int(n)

@@ -1,0 +1,8 @@
+# IC(0)-preconditioned CG on the masked matrix: the solver that honours solid obstacles (scene.solids)
+defaults:
+  - /schema/pressure/masked_iccg@_here_
+  - _self_
+name: masked_iccg
+tol: 1.0e-6
+max_iter: 2000
+warm_start: true

@@ -1,0 +1,304 @@
+"""``pressure=masked_iccg``: the projection around solid obstacles, by IC(0)-preconditioned CG.
+
+The other solvers are specialised to the box's boundary codes; this one takes its matrix
+from the open faces of :mod:`steamlab.physics.solids` (1 where flow may cross), so walls,
+periodic and open sides, the open top and any solid cells are one rule: with A = -h^2
+lap_h on the fluid cells,
+
+    (A p)_c = sum over the open faces f of c of (p_c - p_nb(f)),   p_nb = 0 beyond an open side or top,
+
+so a solid's face, like a wall, has dp/dn = 0 and gets zero normal velocity; a solid cell
+has the row p = 0.  The right-hand side is b = -(h rho / dt) (net face outflow of u*) after
+the faces that are not open are zeroed, so div u = 0 in every fluid cell after
+``u -= dt / (rho h) (face difference of p)`` on the open faces (to the solver's tolerance;
+the relative residual is the relative L2 norm of the divergence left).  IC(0) is built on
+A without the periodic wrap-around couplings (still SPD).  Where no boundary holds p (a
+closed box), b is projected onto zero mean over the fluid cells.  Without solids it is the
+same projection as ``iccg`` (a test checks they agree), only slower.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import prange
+
+from steamlab.grid import PERIODIC, MacGrid
+from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import (cg_direction, cg_update, enforce_boundaries, scaled_divergence,
+                                  subtract_gradient_bc, sum_partials)
+from steamlab.physics.solids import Solids, mask_faces
+from steamlab.registry import register
+from steamlab.types import SolveStats
+
+from .iccg import _check_solver_params, check_projection
+
+
+@jit(inline="always")
+def _row(x, k, j, i, fu, fv, fw, diag, bx, by):
+    """(A x) at cell (k, j, i)."""
+    nz, ny, nx = x.shape
+    s = diag[k, j, i] * x[k, j, i]
+    if i > 0:
+        if fu[k, j, i]:
+            s -= x[k, j, i - 1]
+    elif bx == PERIODIC and nx > 1 and fu[k, j, 0]:
+        s -= x[k, j, nx - 1]
+    if i < nx - 1:
+        if fu[k, j, i + 1]:
+            s -= x[k, j, i + 1]
+    elif bx == PERIODIC and nx > 1 and fu[k, j, nx]:
+        s -= x[k, j, 0]
+    if j > 0:
+        if fv[k, j, i]:
+            s -= x[k, j - 1, i]
+    elif by == PERIODIC and ny > 1 and fv[k, 0, i]:
+        s -= x[k, ny - 1, i]
+    if j < ny - 1:
+        if fv[k, j + 1, i]:
+            s -= x[k, j + 1, i]
+    elif by == PERIODIC and ny > 1 and fv[k, ny, i]:
+        s -= x[k, 0, i]
+    if k > 0 and fw[k, j, i]:
+        s -= x[k - 1, j, i]
+    if k < nz - 1 and fw[k + 1, j, i]:
+        s -= x[k + 1, j, i]
+    return s
+
+
+@jit
+def diagonal(fu, fv, fw, solid, bx, by, out):
+    """A's diagonal: the open faces of each fluid cell (a periodic face of a one-cell axis, which
+    couples the cell to itself, left out); 1 in a solid cell (its row is p = 0)."""
+    nz, ny, nx = out.shape
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                if solid[k, j, i]:
+                    out[k, j, i] = 1.0
+                    continue
+                d = 0
+                if not (bx == PERIODIC and nx == 1):
+                    d += fu[k, j, i] + fu[k, j, i + 1]
+                if not (by == PERIODIC and ny == 1):
+                    d += fv[k, j, i] + fv[k, j + 1, i]
+                d += fw[k, j, i] + fw[k + 1, j, i]
+                out[k, j, i] = d if d > 0 else 1.0  # a fluid cell walled in on all sides: p = 0 too
+
+
+@jit
+def ic0_factor(fu, fv, fw, diag, inv_e):
+    """1 / E of IC(0) on A without the wrap-around couplings: E_c = A_cc - sum over lower open
+    neighbours n of 1 / E_n (a pivot below a quarter of A_cc is replaced by A_cc)."""
+    nz, ny, nx = diag.shape
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                d = diag[k, j, i]
+                lower = 0.0
+                if i > 0 and fu[k, j, i]:
+                    lower += inv_e[k, j, i - 1]
+                if j > 0 and fv[k, j, i]:
+                    lower += inv_e[k, j - 1, i]
+                if k > 0 and fw[k, j, i]:
+                    lower += inv_e[k - 1, j, i]
+                e = d - lower
+                if e < 0.25 * d:
+                    e = d
+                inv_e[k, j, i] = 1.0 / e
+
+
+@jit
+def ic0_apply(fu, fv, fw, inv_e, r, z):
+    """z = M^-1 r, M = (E + L) E^-1 (E + L^T): forward then backward substitution."""
+    nz, ny, nx = r.shape
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                s = r[k, j, i]
+                if i > 0 and fu[k, j, i]:
+                    s += z[k, j, i - 1]
+                if j > 0 and fv[k, j, i]:
+                    s += z[k, j - 1, i]
+                if k > 0 and fw[k, j, i]:
+                    s += z[k - 1, j, i]
+                z[k, j, i] = s * inv_e[k, j, i]
+    for k in range(nz - 1, -1, -1):
+        for j in range(ny - 1, -1, -1):
+            for i in range(nx - 1, -1, -1):
+                s = 0.0
+                if i < nx - 1 and fu[k, j, i + 1]:
+                    s += z[k, j, i + 1]
+                if j < ny - 1 and fv[k, j + 1, i]:
+                    s += z[k, j + 1, i]
+                if k < nz - 1 and fw[k + 1, j, i]:
+                    s += z[k + 1, j, i]
+                z[k, j, i] += s * inv_e[k, j, i]
+
+
+@jit(parallel=True)
+def matvec_dot(x, out, fu, fv, fw, diag, bx, by, partial):
+    """out = A x; returns x . A x (deterministic)."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                a = _row(x, k, j, i, fu, fv, fw, diag, bx, by)
+                out[k, j, i] = a
+                acc += x[k, j, i] * a
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def residual(b, x, r, fu, fv, fw, diag, bx, by, partial):
+    """r = b - A x; returns ||r||^2 (deterministic)."""
+    nz, ny, nx = x.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                a = b[k, j, i] - _row(x, k, j, i, fu, fv, fw, diag, bx, by)
+                r[k, j, i] = a
+                acc += a * a
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def _dot(a, b, partial):
+    nz, ny, nx = a.shape
+    for k in prange(nz):
+        acc = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                acc += a[k, j, i] * b[k, j, i]
+        partial[k] = acc
+    return sum_partials(partial, nz)
+
+
+@jit
+def _fluid_mean(a, solid):
+    """Subtract the mean over the fluid cells from them (solid cells stay 0)."""
+    s = 0.0
+    n = 0
+    for k in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            for i in range(a.shape[2]):
+                if solid[k, j, i] == 0:
+                    s += a[k, j, i]
+                    n += 1
+    m = s / max(n, 1)
+    for k in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            for i in range(a.shape[2]):
+                if solid[k, j, i] == 0:
+                    a[k, j, i] -= m
+
+
+@jit
+def pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, inv_e, bx, by, partial, tol, max_iter, warm):
+    """Solve A x = b to ||b - A x|| <= tol ||b||; returns (iterations, relative residual)."""
+    if warm:
+        rr = residual(b, x, r, fu, fv, fw, diag, bx, by, partial)
+    else:
+        x[:, :, :] = 0.0
+        r[:, :, :] = b
+        rr = bb
+    target = tol * tol * bb
+    if rr <= target:
+        return 0, math.sqrt(rr / bb)
+    ic0_apply(fu, fv, fw, inv_e, r, z)
+    s[:, :, :] = z
+    rz = _dot(r, z, partial)
+    it = 0
+    while it < max_iter:
+        it += 1
+        sq = matvec_dot(s, q, fu, fv, fw, diag, bx, by, partial)
+        if sq <= 0.0:
+            break
+        rr = cg_update(x, r, s, q, rz / sq, partial)
+        if rr <= target:
+            break
+        ic0_apply(fu, fv, fw, inv_e, r, z)
+        rz_new = _dot(r, z, partial)
+        cg_direction(s, z, rz_new / rz)
+        rz = rz_new
+    return it, math.sqrt(rr / bb)
+
+
+@dataclass
+class MaskedIccgParams:
+    """``tol``: relative residual ||b - A p|| / ||b||; ``max_iter``: CG iteration cap;
+    ``warm_start``: start from the previous pressure."""
+
+    name: str = "masked_iccg"
+    tol: float = 1e-6
+    max_iter: int = 2000
+    warm_start: bool = True
+
+
+@register("pressure", "masked_iccg", MaskedIccgParams)
+class MaskedIccg:
+    """The pressure projection that honours solid obstacles (``scene.solids``)."""
+
+    SIDES = ("wall", "periodic", "open")
+    TOPS = ("open", "wall")
+    SOLIDS = True
+
+    def __init__(self, params: MaskedIccgParams, grid: MacGrid | None = None, solids: Solids | None = None,
+                 **context):
+        _check_solver_params(params.tol, params.max_iter)
+        self.params = params
+        self.grid = None
+        self.solids = solids
+        if grid is not None:
+            self._setup(grid)
+
+    def _setup(self, grid: MacGrid) -> None:
+        sol = self.solids if self.solids is not None and self.solids.grid == grid else \
+            Solids.from_mask(grid, np.zeros(grid.shape, np.uint8))
+        self.grid, self._sol = grid, sol
+        self.diag = np.zeros(grid.shape)
+        diagonal(sol.fu, sol.fv, sol.fw, sol.cell, grid.codes[0], grid.codes[1], self.diag)
+        self.inv_e = np.zeros(grid.shape)
+        ic0_factor(sol.fu, sol.fv, sol.fw, self.diag, self.inv_e)
+        self.b, self.r, self.z, self.s, self.q = (np.zeros(grid.shape) for _ in range(5))
+        self.x = np.zeros(grid.shape)
+        self.partial = np.zeros(grid.nz)
+
+    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
+        """Make (u, v, w) divergence free in the fluid cells, zero on every face that is not open;
+        ``p`` receives the pressure (0 in the solid cells) and is the warm start."""
+        t0 = time.perf_counter()
+        check_projection(grid, u, v, w, dt, rho, p)
+        if grid != self.grid:
+            self._setup(grid)
+        sol = self._sol
+        enforce_boundaries(u, v, w, *grid.codes)
+        mask_faces(u, v, w, sol.fu, sol.fv, sol.fw)
+        if dt == 0.0:
+            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
+        scaled_divergence(u, v, w, -grid.h * rho / dt, self.b, self.partial)
+        if grid.closed:
+            _fluid_mean(self.b, sol.cell)
+        bb = _dot(self.b, self.b, self.partial)
+        if bb == 0.0:
+            p[...] = 0.0
+            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
+        if not math.isfinite(bb):
+            return SolveStats(0, math.nan, False, time.perf_counter() - t0)
+        pr = self.params
+        self.x[...] = p
+        it, res = pcg(self.b, bb, self.x, self.r, self.z, self.s, self.q, sol.fu, sol.fv, sol.fw, self.diag,
+                      self.inv_e, grid.codes[0], grid.codes[1], self.partial, float(pr.tol), int(pr.max_iter),
+                      bool(pr.warm_start))
+        if grid.closed:
+            _fluid_mean(self.x, sol.cell)
+        p[...] = self.x
+        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *grid.codes)
+        mask_faces(u, v, w, sol.fu, sol.fv, sol.fw)
+        return SolveStats(it, res, res <= pr.tol, time.perf_counter() - t0)
