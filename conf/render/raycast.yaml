@@ -21,4 +21,5 @@ exposure: 1.0
 background_top: [0.55, 0.66, 0.8]      # sky radiance at the top image row
 background_bottom: [0.84, 0.87, 0.9]   # ... and at the bottom row
 water: [0.008, 0.012, 0.016]     # Lambertian reflectance of the water floor z = 0
+solid_color: [0.75, 0.72, 0.68]  # Lambertian reflectance of the solid obstacles (the solid mask's cells)
 gamma: 2.2

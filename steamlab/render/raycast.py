@@ -27,8 +27,27 @@ It costs O(cells); oblique shadows are softened by the repeated interpolation.
 Behind the steam, L_behind is the sky (a gradient by image row from
 ``background_top`` to ``background_bottom``) or, where the ray leaves the domain
 through its floor z = 0, the water: a Lambertian floor of reflectance ``water``,
-L = water / pi * (light * T_light * max(l_z, 0) + ambient / 4).  Display value:
-round(255 * (1 - exp(-exposure * L)) ** (1 / gamma)).
+L = water / pi * (light * T_light * max(l_z, 0) + ambient / 4).
+
+Solid obstacles (the ``solid`` mask of the constructor or :meth:`Raycast.set_solid`:
+uint8 (nz, ny, nx) on the simulation grid's cells of size h, 1 = solid, whatever the
+render grid's ``upsample``) are opaque Lambertian surfaces of reflectance
+``solid_color``.  The first point where a ray enters a solid cell is found exactly by
+a 3-D DDA (Amanatides-Woo) through the cells of size h; the face it enters through
+gives the normal n (+-x, +-y or +-z: a voxel's faces are flat).  The steam is marched
+only up to that point, and L_behind there is the surface's
+
+    L = solid_color / pi * (light * T_light(hit) * max(n . l, 0) + ambient / 4),
+
+the floor's formula, with T_light (the steam's shadow) sampled trilinearly at the hit
+point.  Solids cast no shadows (T_light sees only steam), neither on each other nor
+on the steam or the floor, and the sky term is the full ambient / 4 whatever the
+occlusion.  A ray that starts inside a solid (a camera inside a wall) does not enter
+that solid: it sees through it up to the next solid it enters.  Without solids (no
+mask, or no solid cell) the DDA is skipped and the image is bit-identical to the
+renderer's without the feature.
+
+Display value: round(255 * (1 - exp(-exposure * L)) ** (1 / gamma)).
 """
 from __future__ import annotations
 
@@ -70,6 +89,8 @@ class RaycastParams:
     background_top: List[float] = field(default_factory=lambda: [0.55, 0.66, 0.8])
     background_bottom: List[float] = field(default_factory=lambda: [0.84, 0.87, 0.9])
     water: List[float] = field(default_factory=lambda: [0.008, 0.012, 0.016])  # Lambertian reflectance
+    # Lambertian reflectance (RGB, >= 0) of the solid obstacles (the solid mask): light porcelain
+    solid_color: List[float] = field(default_factory=lambda: [0.75, 0.72, 0.68])
     gamma: float = 2.2
 
 
@@ -134,6 +155,110 @@ def occupied_box(rho, h, out):
     out[0], out[1] = max(0.0, (i0 - 0.5) * h), min(nx * h, (i1 + 1.5) * h)
     out[2], out[3] = max(0.0, (j0 - 0.5) * h), min(ny * h, (j1 + 1.5) * h)
     out[4], out[5] = max(0.0, (k0 - 0.5) * h), min(nz * h, (k1 + 1.5) * h)
+
+
+def solid_bounds(solid) -> np.ndarray:
+    """[i0, i1, j0, j1, k0, k1] (int64): the cells i0 <= i < i1, j0 <= j < j1, k0 <= k < k1 holding
+    every non-zero cell of ``solid`` (nz, ny, nx); all zero (an empty box) if there is none."""
+    box = np.zeros(6, dtype=np.int64)
+    for a, axes in enumerate(((0, 1), (0, 2), (1, 2))):  # x, y, z: reduce over the other two axes
+        cells = np.flatnonzero(np.any(solid, axis=axes))
+        if cells.size == 0:
+            return np.zeros(6, dtype=np.int64)
+        box[2 * a], box[2 * a + 1] = cells[0], cells[-1] + 1
+    return box
+
+
+@jit
+def solid_hit(solid, box, hs, ox, oy, oz, dx, dy, dz):
+    """(t, axis): where the ray o + t d (t >= 0) first enters a solid cell; (inf, -1) if it enters none.
+
+    ``solid`` (nz, ny, nx), non-zero = solid, on cells of size ``hs``; ``box`` the cell
+    range holding every solid cell (:func:`solid_bounds`).  ``axis`` (0 x, 1 y, 2 z) is
+    the normal of the face entered, the outward normal of the solid there being
+    -sign(d[axis]).  Amanatides-Woo: from the ray's entry into the box the cells are
+    visited in order of the plane crossings, each crossing's t computed afresh from o
+    (no accumulated increments), so t is the exact plane intersection up to one
+    rounding.  A ray that starts inside a solid cell has not entered it: it passes
+    through that solid up to the first free cell.
+    """
+    # slab test against the box; ``entry`` the axis of the last plane crossed to get in
+    t0 = -math.inf
+    t1 = math.inf
+    entry = -1
+    for axis in range(3):
+        if axis == 0:
+            o, d, lo, hi = ox, dx, box[0], box[1]
+        elif axis == 1:
+            o, d, lo, hi = oy, dy, box[2], box[3]
+        else:
+            o, d, lo, hi = oz, dz, box[4], box[5]
+        if hi <= lo:
+            return math.inf, -1
+        if d == 0.0:
+            if o < lo * hs or o > hi * hs:
+                return math.inf, -1
+            continue
+        ta = (lo * hs - o) / d
+        tb = (hi * hs - o) / d
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+            entry = axis
+        if tb < t1:
+            t1 = tb
+    outside = t0 > 0.0
+    t = t0 if outside else 0.0
+    if t1 <= t:
+        return math.inf, -1
+    # the first cell; along the entry axis it is the box's first layer exactly
+    i = min(max(int(math.floor((ox + t * dx) / hs)), box[0]), box[1] - 1)
+    j = min(max(int(math.floor((oy + t * dy) / hs)), box[2]), box[3] - 1)
+    k = min(max(int(math.floor((oz + t * dz) / hs)), box[4]), box[5] - 1)
+    if outside:
+        if entry == 0:
+            i = box[0] if dx > 0.0 else box[1] - 1
+        elif entry == 1:
+            j = box[2] if dy > 0.0 else box[3] - 1
+        else:
+            k = box[4] if dz > 0.0 else box[5] - 1
+    inside = False
+    if solid[k, j, i] != 0:
+        if outside:
+            return t, entry
+        inside = True
+    si = 1 if dx > 0.0 else -1
+    sj = 1 if dy > 0.0 else -1
+    sk = 1 if dz > 0.0 else -1
+    # t of the next plane crossed along each axis (inf if d is parallel to it)
+    tx = ((i + (si > 0)) * hs - ox) / dx if dx != 0.0 else math.inf
+    ty = ((j + (sj > 0)) * hs - oy) / dy if dy != 0.0 else math.inf
+    tz = ((k + (sk > 0)) * hs - oz) / dz if dz != 0.0 else math.inf
+    while True:
+        if tx <= ty and tx <= tz:
+            i += si
+            if i < box[0] or i >= box[1]:
+                return math.inf, -1
+            t, axis = tx, 0
+            tx = ((i + (si > 0)) * hs - ox) / dx
+        elif ty <= tz:
+            j += sj
+            if j < box[2] or j >= box[3]:
+                return math.inf, -1
+            t, axis = ty, 1
+            ty = ((j + (sj > 0)) * hs - oy) / dy
+        else:
+            k += sk
+            if k < box[4] or k >= box[5]:
+                return math.inf, -1
+            t, axis = tz, 2
+            tz = ((k + (sk > 0)) * hs - oz) / dz
+        if solid[k, j, i] != 0:
+            if not inside:
+                return t, axis
+        else:
+            inside = False
 
 
 @jit(inline="always")
@@ -208,13 +333,17 @@ def light_transmittance(rho, h, sigma, lx, ly, lz, out):
 
 @jit
 def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient, water, g, sigma, albedo, step,
-              min_t, bg_r, bg_g, bg_b):
+              min_t, bg_r, bg_g, bg_b, solid=None, solid_box=None, hs=1.0, solid_color=None):
     """Radiance (r, g, b) and final transmittance T along the ray o + t d (unit d) through the domain.
 
     ``rho`` and ``tlight`` are cell-centred on cells of size h; ``occ`` is the box
     outside which rho is zero (``occupied_box``; the domain box is always correct);
     (bg_r, bg_g, bg_b) is the sky behind.  Steps of at most ``step`` cells, midpoint
-    samples; stops (and adds nothing behind) once T < min_t.
+    samples; stops (and adds nothing behind) once T < min_t.  With ``solid`` (the mask
+    on cells of size ``hs``, ``solid_box`` its :func:`solid_bounds`), the march ends
+    where the ray enters a solid, whose surface of reflectance ``solid_color`` is then
+    what lies behind; without it (None: numba compiles that branch away) nothing else
+    changes.
     """
     nz, ny, nx = rho.shape
     t_in, t_out, floor = box_hit(ox, oy, oz, dx, dy, dz, 0.0, nx * h, 0.0, ny * h, 0.0, nz * h)
@@ -223,9 +352,32 @@ def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient,
     inv_h = 1.0 / h
     T = 1.0
     acc_r = acc_g = acc_b = 0.0
+    hit = False
+    t_hit = math.inf
+    surf_r = surf_g = surf_b = 0.0
+    if solid is not None:
+        t_hit, axis = solid_hit(solid, solid_box, hs, ox, oy, oz, dx, dy, dz)
+        if axis >= 0:
+            hit = True
+            # outward normal -sign(d[axis]) e_axis: n . l
+            if axis == 0:
+                nl = -ldir[0] if dx > 0.0 else ldir[0]
+            elif axis == 1:
+                nl = -ldir[1] if dy > 0.0 else ldir[1]
+            else:
+                nl = -ldir[2] if dz > 0.0 else ldir[2]
+            sun = 0.0
+            if nl > 0.0:
+                sun = nl * sample_linear(tlight, 0.5, 0.5, 0.5, ox + t_hit * dx, oy + t_hit * dy, oz + t_hit * dz,
+                                         inv_h)
+            surf_r = solid_color[0] / math.pi * (light[0] * sun + 0.25 * ambient[0])
+            surf_g = solid_color[1] / math.pi * (light[1] * sun + 0.25 * ambient[1])
+            surf_b = solid_color[2] / math.pi * (light[2] * sun + 0.25 * ambient[2])
     s_in, s_out, _ = box_hit(ox, oy, oz, dx, dy, dz, occ[0], occ[1], occ[2], occ[3], occ[4], occ[5])
     s_in = max(s_in, t_in)
     s_out = min(s_out, t_out)
+    if t_hit < s_out:
+        s_out = t_hit
     if s_out > s_in:
         length = s_out - s_in
         n = max(int(math.ceil(length / (step * h) - 1e-9)), 1)
@@ -248,7 +400,11 @@ def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient,
                 T *= a
                 if T < min_t:
                     return acc_r, acc_g, acc_b, T
-    if floor:
+    if hit:
+        acc_r += T * surf_r
+        acc_g += T * surf_g
+        acc_b += T * surf_b
+    elif floor:
         x, y = ox + t_out * dx, oy + t_out * dy
         sun = 0.0
         if ldir[2] > 0.0:
@@ -269,13 +425,14 @@ def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient,
 
 @jit(parallel=True)
 def render_image(rho, tlight, h, occ, cam, fwd, right, up, tan_half, ldir, light, ambient, water, g, sigma, albedo,
-                 step, min_t, sky, rows, out, trans):
+                 step, min_t, sky, rows, out, trans, has_solid, solid, solid_box, hs, solid_color):
     """out[row, col] = linear radiance of the pixel's centre ray; trans[row, col] = its transmittance.
 
     Pinhole camera at ``cam`` with orthonormal (fwd, right, up), vertical half-angle
     tangent ``tan_half``, square pixels; ``sky[row]`` the background of each row.
     Rows are visited in the order ``rows`` (a permutation) so that each thread's
-    contiguous share of the loop spreads over the whole image.
+    contiguous share of the loop spreads over the whole image.  ``has_solid`` False:
+    ``solid`` and the rest are not read and every ray is marched without solids.
     """
     H, W = trans.shape
     aspect = W / H
@@ -288,9 +445,14 @@ def render_image(rho, tlight, h, occ, cam, fwd, right, up, tan_half, ldir, light
             dy = fwd[1] + sx * right[1] + sy * up[1]
             dz = fwd[2] + sx * right[2] + sy * up[2]
             inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-            r, gg, b, T = march_ray(rho, tlight, h, occ, cam[0], cam[1], cam[2], dx * inv, dy * inv, dz * inv, ldir,
-                                    light, ambient, water, g, sigma, albedo, step, min_t,
-                                    sky[row, 0], sky[row, 1], sky[row, 2])
+            if has_solid:
+                r, gg, b, T = march_ray(rho, tlight, h, occ, cam[0], cam[1], cam[2], dx * inv, dy * inv, dz * inv,
+                                        ldir, light, ambient, water, g, sigma, albedo, step, min_t,
+                                        sky[row, 0], sky[row, 1], sky[row, 2], solid, solid_box, hs, solid_color)
+            else:
+                r, gg, b, T = march_ray(rho, tlight, h, occ, cam[0], cam[1], cam[2], dx * inv, dy * inv, dz * inv,
+                                        ldir, light, ambient, water, g, sigma, albedo, step, min_t,
+                                        sky[row, 0], sky[row, 1], sky[row, 2])
             out[row, col, 0] = r
             out[row, col, 1] = gg
             out[row, col, 2] = b
@@ -390,11 +552,17 @@ def _finite(v):
 
 @register("render", "raycast", RaycastParams)
 class Raycast:
-    """Single-scattering ray caster of the steam density (sun with a transmittance volume, sky, water floor)."""
+    """Single-scattering ray caster of the steam density (sun with a transmittance volume, sky, water floor).
+
+    ``solid``: the obstacle mask (nz, ny, nx) on the grid's cells, non-zero = solid,
+    drawn as opaque surfaces (module docstring); None or all zero: none.  It can be
+    replaced later with :meth:`set_solid`.
+    """
 
     enabled = True
 
-    def __init__(self, params: RaycastParams, grid=None, scene_extinction: float = 4.0, **context) -> None:
+    def __init__(self, params: RaycastParams, grid=None, scene_extinction: float = 4.0, solid=None,
+                 **context) -> None:
         p = params
         # the steam's optical cross-section per unit mass: the scene's, unless the render gives one
         self.extinction = float(scene_extinction if p.extinction is None else p.extinction)
@@ -422,6 +590,7 @@ class Raycast:
         self.light = _vec3(p, "light", nonneg=True)
         self.ambient = _vec3(p, "ambient", nonneg=True)
         self.water = _vec3(p, "water", nonneg=True)
+        self.solid_color = _vec3(p, "solid_color", nonneg=True)
         top = _vec3(p, "background_top", nonneg=True)
         bottom = _vec3(p, "background_bottom", nonneg=True)
         self.params = p
@@ -437,8 +606,34 @@ class Raycast:
         self._volumes: dict = {}
         self._fine = None
         self.grid = None
+        self._solid = np.zeros((1, 1, 1), dtype=np.uint8)  # the mask (uint8 0/1) once set, else a dummy
+        self._solid_box = np.zeros(6, dtype=np.int64)
+        self._has_solid = False
         if grid is not None:
             self._ensure(grid)
+        self.set_solid(solid)
+
+    def set_solid(self, solid) -> None:
+        """Draw the obstacle mask ``solid`` (nz, ny, nx), non-zero = solid, from the next frame on.
+
+        None or an all-zero mask: no solids (the images are those of a renderer without
+        them).  The shape must be the grid's (checked now if the grid is known, else at
+        the first frame); ValueError names both.
+        """
+        if solid is None:
+            self._has_solid = False
+            return
+        a = np.asarray(solid)
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"render: the solid mask has dtype {a.dtype}; give 0/1 (uint8 or bool) per cell")
+        if a.ndim != 3 or (self.grid is not None and a.shape != self.grid.shape):
+            need = f"the grid's {self.grid.shape}" if self.grid is not None else "(nz, ny, nx)"
+            raise ValueError(f"render: the solid mask has shape {a.shape}; it must be {need}, one value per cell")
+        if self._solid.shape != a.shape:
+            self._solid = np.zeros(a.shape, dtype=np.uint8)
+        np.not_equal(a, 0, out=self._solid, casting="unsafe")
+        self._solid_box = solid_bounds(self._solid)
+        self._has_solid = bool(self._solid_box[1] > self._solid_box[0])
 
     def _ensure(self, grid) -> None:
         """(Re)allocate the per-grid buffers: the droplet render grid and the T_light volumes."""
@@ -448,6 +643,9 @@ class Raycast:
         fine = (grid.nz * u, grid.ny * u, grid.nx * u)
         _need(fine[0] * fine[1] * fine[2] <= MAX_RENDER_CELLS, "upsample", u,
               f"the render grid {list(fine[::-1])} exceeds {MAX_RENDER_CELLS} cells; lower it")
+        if self._has_solid and self._solid.shape != grid.shape:
+            raise ValueError(f"render: the solid mask has shape {self._solid.shape}; the grid's is {grid.shape} "
+                             f"(give a mask for this grid with set_solid)")
         self.grid = grid
         self._fine = np.zeros(fine)
         self._volumes = {grid.shape: np.zeros(grid.shape), fine: np.zeros(fine)}
@@ -505,7 +703,8 @@ class Raycast:
         render_image(density, tl, h, self._occ, cam, fwd, right, up, math.tan(math.radians(p.fov) / 2.0),
                      self.light_dir, self.light, self.ambient, self.water, float(p.g), self.extinction,
                      float(p.albedo), float(p.step), float(p.min_transmittance), self.sky, self._rows, self.linear,
-                     self.transmittance)
+                     self.transmittance, self._has_solid, self._solid, self._solid_box, float(grid.h),
+                     self.solid_color)
         return self.linear
 
     def render(self, grid, steam, droplets=None) -> np.ndarray:
