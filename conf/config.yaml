@@ -16,11 +16,12 @@ defaults:
   - scene: fig3_1          # after the plugin groups, so a scene may override them (fig3_4: noise=none)
   - _self_
 
-grid:
-  shape: [32, 32, 32]   # [nx, ny, nz]; arrays are (z, y, x)
-  # h: cell size, 1.0 (grid units) by default; set here it would override a scene's units preset
-  sides: wall           # wall | periodic | open
-  top: open             # open | wall
+# grid: the schema's defaults (steamlab/config.py GridConfig), not set here, so that a scene's
+# layout (conf/layout/) or units preset (conf/units/) may change them; the command line still wins:
+#   shape: [32, 32, 32]   [nx, ny, nz]; arrays are (z, y, x)
+#   h: 1.0                cell size (grid units)
+#   sides: wall           wall | periodic | open
+#   top: open             open | wall
 
 run:
   steps: 600            # the thesis's claims concern steps 300 and 500

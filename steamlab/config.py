@@ -80,6 +80,16 @@ class ShapeConfig:
 
 
 @dataclass
+class BreezeConfig:
+    """A wind blowing through the box, held at its far-field value in sponges at the upwind and
+    downwind sides (steamlab/physics/forces.py Breeze)."""
+
+    velocity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # the wind (h / time); 0: calm
+    relax: float = 1.0  # time over which the sponge pulls the air to the wind
+    width: float = 0.15  # each sponge's width, a fraction of the extent
+
+
+@dataclass
 class SceneConfig:
     name: str = MISSING
     description: str = ""
@@ -114,6 +124,7 @@ class SceneConfig:
     extinction: float = 4.0
     wind: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # solid obstacles (cells whose centre is inside a shape) and the water surface's footprint (null: the floor)
+    breeze: BreezeConfig = field(default_factory=BreezeConfig)
     solids: List[ShapeConfig] = field(default_factory=list)
     water: Optional[ShapeConfig] = None
     terms: TermsConfig = field(default_factory=TermsConfig)
@@ -195,7 +206,8 @@ def validate(cfg) -> None:
         raise ConfigError(f"experiment={cfg.experiment!r} was not loaded as a study from experiments/ "
                           "(its search path is missing); a study must change the run, not add a key")
     for section, schema, key in ((g, GridConfig, "grid"), (r, RunConfig, "run"), (o, OutputConfig, "output"),
-                                 (s, SceneConfig, "scene"), (s.terms, TermsConfig, "scene.terms")):
+                                 (s, SceneConfig, "scene"), (s.terms, TermsConfig, "scene.terms"),
+                                 (s.breeze, BreezeConfig, "scene.breeze")):
         _known_keys(section, schema, key)
     _need(len(g.shape) == 3, "grid.shape", list(g.shape), "give three cell counts [nx, ny, nz]")
     for ax, n in zip("xyz", g.shape):
@@ -233,6 +245,14 @@ def validate(cfg) -> None:
     _need(s.max_particles >= 0, "scene.max_particles", s.max_particles, "an integer >= 0")
     _need(len(s.gravity) == 3, "scene.gravity", list(s.gravity), "a 3-vector [gx, gy, gz]")
     _need(len(s.wind) == 3, "scene.wind", list(s.wind), "a 3-vector [fx, fy, fz]")
+    b = s.breeze
+    _need(len(b.velocity) == 3 and all(math.isfinite(c) for c in b.velocity), "scene.breeze.velocity",
+          list(b.velocity), "a finite 3-vector [Ux, Uy, Uz]")
+    _need(b.relax > 0 and math.isfinite(b.relax), "scene.breeze.relax", b.relax, "a relaxation time > 0")
+    _need(0 < b.width <= 0.5, "scene.breeze.width", b.width, "a fraction of the extent in (0, 0.5] (a sponge at each end)")
+    if any(c != 0 for c in b.velocity[:2]):
+        _need(g.sides != "wall", "scene.breeze.velocity", list(b.velocity),
+              "a horizontal wind needs grid.sides=open (or periodic) to blow through; the side walls would stop it")
     Tmin = min(s.T_a, s.T_bottom, s.T_bottom + s.T_bottom_noise)
     _need(s.units in UNITS, "scene.units", s.units, "one of " + ", ".join(UNITS))
     _need(s.saturation in LAWS, "scene.saturation", s.saturation, "one of " + ", ".join(LAWS))

@@ -26,7 +26,7 @@ from .kernels.jit import jit
 from .grid import MacGrid
 from .physics.emitter import Emitter
 from .physics.solids import max_closed_face_speed
-from .physics.forces import Buoyancy, ExternalForce, VorticityConfinement
+from .physics.forces import Breeze, Buoyancy, ExternalForce, VorticityConfinement
 from .state import State
 from .types import SolveStats
 
@@ -74,6 +74,9 @@ class Stepper:
             self.forces.append(Buoyancy(scene.k_b, scene.T_a, scene.rho))
         if terms.external_force and any(c != 0.0 for c in scene.wind):
             self.forces.append(ExternalForce(scene.wind, scene.rho, grid))
+        breeze = scene.get("breeze")
+        if terms.external_force and breeze is not None and any(c != 0.0 for c in breeze.velocity):
+            self.forces.append(Breeze(breeze.velocity, breeze.relax, breeze.width, grid))
         if terms.confinement and scene.epsilon > 0.0:
             self.forces.append(VorticityConfinement(grid, scene.epsilon, state.dtype))
         self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)

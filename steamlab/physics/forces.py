@@ -3,6 +3,13 @@
 - Buoyancy (2.3), Boussinesq: B = k_b (T - T_a) / T_a along +z, divided by rho
   (MODEL.md decision 2), applied on the w faces with T averaged from the two cells.
 - External force f (e.g. wind), a constant acceleration vector, divided by rho.
+- Breeze: a wind blowing through the box.  In sponge layers at both ends of the wind's axis
+  (the far field upwind and downwind) the air is relaxed toward the wind velocity U over the
+  time tau, du/dt = s(x) (U - u) / tau with s = 1 at the side falling linearly to 0 across
+  the sponge's width, integrated exactly (u += (1 - exp(-s dt / tau)) (U - u)); between
+  them the air carries the wind by itself.  The downwind sponge keeps a plume from drawing
+  air in backwards through the lee side.  A body force alone would be projected out in a
+  box with walls, or accelerate the air without bound through open sides.
 - Vorticity confinement (appendix A): omega = curl v, N = grad|omega| / |grad|omega||,
   f_conf = epsilon h (N x omega), computed at cell centres and averaged onto faces.
 
@@ -81,6 +88,55 @@ class ExternalForce:
     def apply(self, state, dt: float) -> None:
         fx, fy, fz = self.f
         _external(state.u, state.v, state.w, fx, fy, fz, dt, self.per, self.per)
+
+
+@jit(parallel=True)
+def _relax(a, weight, target):
+    """a += weight (target - a), per face."""
+    fa = a.ravel()
+    fw = weight.ravel()
+    for n in prange(fa.size):
+        if fw[n] != 0.0:
+            fa[n] += fw[n] * (target - fa[n])
+
+
+class Breeze:
+    """The wind of ``scene.breeze``: velocity U (h / time) relaxed in over tau (time) in sponges of
+    ``width`` (a fraction of the extent) along the sides it blows in from and out through."""
+
+    def __init__(self, velocity, relax: float, width: float, grid: MacGrid):
+        self.U = tuple(float(c) for c in velocity)
+        self.tau = float(relax)
+        Lx, Ly, Lz = grid.extent
+        h = grid.h
+
+        def ramp(coord, L, U):  # 1 at both ends of a windy axis, 0 from width * L in; 0 for a calm axis
+            if U == 0.0:
+                return np.zeros_like(coord)
+            d = np.minimum(coord, L - coord)
+            return np.clip(1.0 - d / (width * L), 0.0, 1.0)
+
+        def sponge(x, y):
+            return np.maximum(ramp(x, Lx, self.U[0]), ramp(y, Ly, self.U[1]))
+
+        xc, yc = (np.arange(grid.nx) + 0.5) * h, (np.arange(grid.ny) + 0.5) * h
+        xf, yf = np.arange(grid.nx + 1) * h, np.arange(grid.ny + 1) * h
+        self.s = {
+            "u": np.broadcast_to(sponge(xf[None, :], yc[:, None]), grid.shape_u[1:]),
+            "v": np.broadcast_to(sponge(xc[None, :], yf[:, None]), grid.shape_v[1:]),
+            "w": np.broadcast_to(sponge(xc[None, :], yc[:, None]), grid.shape_w[1:]),
+        }
+        self.shapes = {"u": grid.shape_u, "v": grid.shape_v, "w": grid.shape_w}
+        self.weight = {c: np.zeros(self.shapes[c]) for c in "uvw"}
+        self._dt = None
+
+    def apply(self, state, dt: float) -> None:
+        if dt != self._dt:
+            for c in "uvw":
+                self.weight[c][...] = 1.0 - np.exp(-self.s[c][None] * dt / self.tau)
+            self._dt = dt
+        for c, U in zip("uvw", self.U):
+            _relax(getattr(state, c), self.weight[c], U)
 
 
 @jit(parallel=True)

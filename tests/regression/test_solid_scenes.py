@@ -1,0 +1,103 @@
+"""Whole runs around solid obstacles (issue 8): the teacup and the onsen.
+
+Over every step of a run: no droplet is ever inside a solid, no face of a solid carries flow,
+the solid cells keep their initial temperature and vapour bit for bit (nothing crossed their
+walls, neither by advection nor by diffusion), the water budget closes to round-off, and the
+steam does what the scene is for (rising past the cup's rim; leaning downwind over the pool).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from steamlab import diagnostics as dg
+from steamlab.physics.solids import max_closed_face_speed
+from steamlab.simulation import build_run
+
+
+def _check_run(compose, overrides, steps):
+    run = build_run(compose(["run.progress=false", "render=none", *overrides]))
+    st, s, sol = run.stepper, run.state, run.stepper.solids
+    assert sol is not None and sol.count > 0
+    W0 = st.initialise()
+    solid = sol.cell == 1
+    T0, qv0 = s.T[solid].copy(), s.qv[solid].copy()
+    dt = float(run.cfg.run.dt)
+    emitted = outflow = 0.0
+    inside = 0
+    worst_face = 0.0
+    budget = []
+    for _ in range(steps):
+        rep = st.step(dt)
+        d = s.droplets
+        inside += int(sol.contains(d.x[: d.n], d.y[: d.n], d.z[: d.n]).sum())
+        worst_face = max(worst_face, rep.solid_face_speed,
+                         max_closed_face_speed(s.u, s.v, s.w, sol.fu, sol.fv, sol.fw))
+        emitted += rep.emitted
+        outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
+        W = dg.field_sum(s.qv) * run.grid.cell_volume + d.total_mass()
+        budget.append((W - W0 - emitted + outflow) / (W0 + emitted))
+    assert inside == 0, f"{inside} droplet-steps inside a solid"
+    assert worst_face == 0.0, worst_face
+    assert np.array_equal(s.T[solid], T0) and np.array_equal(s.qv[solid], qv0)
+    assert np.all(s.steam[solid] == 0.0)
+    assert max(abs(b) for b in budget) < 1e-12, max(abs(b) for b in budget)
+    return run
+
+
+def test_teacup_steam_rises_past_the_rim_and_never_enters_the_cup_wall(compose):
+    run = _check_run(compose, ["scene=teacup"], 300)
+    s, g = run.state, run.grid
+    rim = float(run.cfg.scene.solids[0].z[1]) * g.extent[2]
+    d = s.droplets
+    z = d.z[: d.n]
+    assert d.n > 1000
+    above = z > rim
+    assert above.sum() > 0.2 * d.n, (above.sum(), d.n)  # a fifth of the droplets are over the rim
+    # over the rim they rise from the cup: centred on its axis, not spread over the table
+    r = np.hypot(d.x[: d.n][above] - 0.5 * g.extent[0], d.y[: d.n][above] - 0.5 * g.extent[1])
+    assert np.median(r) < float(run.cfg.scene.solids[0].radius) * g.extent[0]
+    # below the rim, outside the cup there is (almost) nothing: the tea is the only source
+    outside = (~above) & (np.hypot(d.x[: d.n] - 0.5 * g.extent[0], d.y[: d.n] - 0.5 * g.extent[1])
+                          > float(run.cfg.scene.solids[0].radius) * g.extent[0])
+    assert outside.sum() < 0.02 * d.n
+
+
+def test_onsen_breeze_leans_the_plume_downwind(compose):
+    steps = 250
+    cells = ["grid.shape=[48,24,24]"]
+    calm = _check_run(compose, ["scene=onsen", *cells, "scene.breeze.velocity=[0,0,0]"], steps)
+    windy = _check_run(compose, ["scene=onsen", *cells], steps)
+
+    def centroid_x(run):
+        d = run.state.droplets
+        return float(np.sum(d.x[: d.n] * d.m[: d.n]) / np.sum(d.m[: d.n]))
+
+    L = windy.grid.extent[0]
+    # without wind the plume stands over the pool's centre; the breeze (+x) moves it downwind
+    assert abs(centroid_x(calm) - 0.5 * L) < 0.03 * L
+    assert centroid_x(windy) - centroid_x(calm) > 0.03 * L
+    # the far field holds the wind: at the upwind side the mean u is the breeze's
+    U = float(windy.cfg.scene.breeze.velocity[0])
+    assert np.mean(windy.state.u[:, :, 0]) == pytest.approx(U, rel=0.05)
+
+
+@pytest.mark.parametrize("override, names", [
+    ("pressure=fft", "masked_iccg"),
+    ("pressure=iccg", "masked_iccg"),
+    ("advection=semi_lagrangian", "muscl"),
+    ("diffusion=implicit", "explicit"),
+])
+def test_plugins_that_cannot_honour_solids_refuse(compose, override, names):
+    with pytest.raises(ValueError, match=rf"{override.replace('=', '=')} does not honour solid obstacles.*{names}"):
+        build_run(compose(["scene=teacup", override, "render=none"]))
+
+
+def test_viscosity_with_solids_refuses(compose):
+    with pytest.raises(ValueError, match="scene.nu=0.5 with scene.solids"):
+        build_run(compose(["scene=teacup", "scene.nu=0.5", "render=none"]))
+
+
+def test_breeze_needs_open_sides(compose):
+    with pytest.raises(ValueError, match=r"scene.breeze.velocity.*grid.sides=open"):
+        build_run(compose(["scene=onsen", "grid.sides=wall", "render=none"]))
