@@ -1,4 +1,5 @@
-"""Re-rendering of saved fields (``steamlab-render``): the steam of every snapshot in fields.nc."""
+"""Re-rendering of saved fields (``steamlab-render``): the steam of every snapshot in fields.nc,
+with the run's solid obstacles (its ``solid`` variable) where it has them."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -37,7 +38,8 @@ def render_saved(source: Path, overrides: list[str], out: Path | None = None, fp
         nz, ny, nx = ds["steam"].shape[1:]
         h = float(ds.getncattr("cell_size")) if "cell_size" in ds.ncattrs() else 1.0
         grid = MacGrid(nx, ny, nz, h)
-        renderer = build("render", cfg.render, grid=grid, scene_extinction=_scene_extinction(ds))
+        solid = np.asarray(ds["solid"][:], dtype=np.uint8) if "solid" in ds.variables else None
+        renderer = build("render", cfg.render, grid=grid, scene_extinction=_scene_extinction(ds), solid=solid)
         if not getattr(renderer, "enabled", False):
             raise ValueError(f"render={cfg.render.name} draws nothing; use render=raycast")
         steps = ds["step"][:]

@@ -185,7 +185,8 @@ def run_simulation(cfg: DictConfig, out_dir: Path, choices: dict | None = None, 
     frames_every = int(cfg.output.frames_every) if renderer is not None else 0
     frames_dir = out_dir / "frames"
     diag_w = DiagnosticsWriter(out_dir / "diagnostics.nc", names, attrs, time_units="s" if si else "1")
-    fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs, units="SI" if si else "grid")
+    fields_w = FieldsWriter(out_dir / "fields.nc", grid, attrs, units="SI" if si else "grid",
+                            solid=None if stepper.solids is None else stepper.solids.cell)
     result = {"status": "running", "steps_requested": steps, "steps_completed": 0, "out_dir": str(out_dir)}
     W0 = stepper.initialise()
     emitted = outflow = 0.0

@@ -72,7 +72,8 @@ DIMS = {"c": ("z_c", "y_c", "x_c"), "u": ("z_c", "y_c", "x_f"), "v": ("z_c", "y_
 class FieldsWriter:
     """Snapshots of the 3-D fields along ``time`` (float32 on disk, a field per variable)."""
 
-    def __init__(self, path: Path, grid: MacGrid, attrs: dict, dtype: str = "f4", units: str = "grid"):
+    def __init__(self, path: Path, grid: MacGrid, attrs: dict, dtype: str = "f4", units: str = "grid",
+                 solid=None):
         si = units == "SI"
         self.path = Path(path)
         self.ds = ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
@@ -105,6 +106,10 @@ class FieldsWriter:
                 unit, long_name = SI_FIELD_UNITS[name], long_name.replace(" (grid units)", "").replace(
                     "grid units; ", "").replace(", grid units", "")
             _attrs(v, unit, long_name)
+        if solid is not None:  # static: the solid obstacles' cells
+            m = ds.createVariable("solid", "u1", DIMS["c"], zlib=True, complevel=1)
+            m[:] = solid
+            _attrs(m, "1", "1 in the cells of a solid obstacle (scene.solids), else 0")
         self.n = 0
 
     def write(self, state) -> None:

@@ -7,7 +7,9 @@ as the (double) metadata ``steamlab_step`` and ``steamlab_time``.  Each file hol
 of the cell-centred fields, fog volumes with background 0:
 
 - ``density``: the steam (droplet water per unit volume, the ``steam`` variable);
-- ``temperature``, ``vapor``: the ``temperature`` and ``vapor`` variables.
+- ``temperature``, ``vapor``: the ``temperature`` and ``vapor`` variables;
+- ``solid``: 1 in the cells of the solid obstacles (a cup, stones), in every file, when the
+  run has them (its static ``solid`` variable), so that a sequence import brings the geometry.
 
 Index (i, j, k) is cell (x, y, z) = (i, j, k): z is up, as in Blender.  The voxel size is the
 cell size h and the translation the first cell centre, so world coordinates are the run's
@@ -87,6 +89,9 @@ def _export(f: Path, out: Path, grids: tuple, prefix: str) -> list[Path]:
         origin = tuple(float(ds[c][0]) for c in ("x_c", "y_c", "z_c"))
         out.mkdir(parents=True, exist_ok=True)
         frames = []
+        solid = None
+        if "solid" in ds.variables:
+            solid = np.ascontiguousarray(ds["solid"].values.astype(np.float32).transpose(2, 1, 0))
         for it in range(ds.sizes["time"]):
             step, t = int(ds["step"][it]), float(ds["time"][it])
             vdb_grids = []
@@ -98,6 +103,12 @@ def _export(f: Path, out: Path, grids: tuple, prefix: str) -> list[Path]:
                 # the step as a double: xuvdb tags int64 metadata "int64_t", which OpenVDB does not know
                 vdb_grids[-1].metadata.update({"steamlab_step": float(step), "steamlab_time": t,
                                                "steamlab_variable": GRIDS[name]})
+            if solid is not None:
+                vdb_grids.append(xuvdb.VdbGrid.from_dense(
+                    solid, voxel_size=(h, h, h), origin_world=origin, background=0.0, name="solid",
+                    grid_class="fog volume"))
+                vdb_grids[-1].metadata.update({"steamlab_step": float(step), "steamlab_time": t,
+                                               "steamlab_variable": "solid"})
             path = out / f"{prefix}_{it + 1:04d}.vdb"
             tmp = path.with_suffix(".vdb.tmp")
             import warnings

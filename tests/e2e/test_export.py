@@ -133,3 +133,29 @@ def test_python_api_and_a_grid_subset(tmp_path, exported):
     with tinyvdb.open(str(paths[0])) as f:
         f.read_grids()
         assert f.grid_count == 1 and f.grid(0).name == "density"
+
+
+def test_a_run_with_solids_exports_its_solid_grid(tmp_path):
+    """A teacup run keeps its solid mask in fields.nc (static ``solid``), and every VDB file carries
+    it as the ``solid`` grid beside the fields, so Blender's sequence import brings the cup."""
+    from steamlab.api import compose
+    from steamlab.physics.solids import build_solids
+    from steamlab.grid import MacGrid
+
+    run = tmp_path / "cup"
+    over = ["scene=teacup", "grid.shape=[16,16,16]", "run.steps=10", "output.fields_every=5", "render=none",
+            "run.progress=false", f"output.dir={run}"]
+    r = _cli("main", *over, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    cfg = compose(over)
+    mask = build_solids(cfg.scene, MacGrid.from_shape(cfg.grid.shape, cfg.grid.h, cfg.grid.sides)).cell
+    with xr.open_dataset(run / "fields.nc") as ds:
+        np.testing.assert_array_equal(ds["solid"].values, mask)
+    r = _cli("export_main", str(run), "--vdb")
+    assert r.returncode == 0, r.stderr[-3000:]
+    files = sorted((run / "vdb").glob("*.vdb"))
+    assert len(files) == 3
+    for path in files:
+        grids = _read_tinyvdb(path, (16, 16, 16))
+        assert sorted(grids) == sorted([*GRIDS, "solid"])
+        np.testing.assert_array_equal(grids["solid"][0], mask.astype(np.float32))

@@ -101,3 +101,23 @@ def test_viscosity_with_solids_refuses(compose):
 def test_breeze_needs_open_sides(compose):
     with pytest.raises(ValueError, match=r"scene.breeze.velocity.*grid.sides=open"):
         build_run(compose(["scene=onsen", "grid.sides=wall", "render=none"]))
+
+
+def test_the_renderer_and_a_re_render_get_the_solids(compose, tmp_path):
+    """The run hands its solid mask to render=raycast, and steamlab-render finds it in fields.nc:
+    a re-rendered frame shows the cup (it differs from the same steam drawn without solids)."""
+    from steamlab.api import run as api_run
+    from steamlab.registry import build
+    from steamlab.render_saved import render_saved
+    import imageio.v3 as iio
+
+    over = ["scene=teacup", "grid.shape=[16,16,16]", "run.steps=4", "output.fields_every=4", "run.progress=false",
+            "render.width=64", "render.height=64", "output.frames_every=4"]
+    built = build_run(compose(over))
+    assert built.render._has_solid and np.array_equal(built.render._solid, built.stepper.solids.cell)
+    out = api_run(over, out_dir=tmp_path / "cup")
+    frames = render_saved(out, ["render.width=64", "render.height=64"], out=tmp_path / "re")
+    img = iio.imread(sorted((frames / "frames").glob("*.png"))[-1])
+    bare = build("render", compose(["render.width=64", "render.height=64"]).render, grid=built.grid)
+    no_cup = bare.render(built.grid, np.zeros(built.grid.shape))
+    assert np.abs(img[..., :3].astype(int) - no_cup.astype(int)).max() > 20
