@@ -9,7 +9,6 @@ defaults:
   - _self_
 name: onsen
 description: "a wide hot pool rimmed by stones, with a light breeze along x"
-T_a: 0.8            # colder air than fig3_1's room: the mixing line is supersaturated further out
 breeze:
   velocity: [1.0, 0.0, 0.0]   # h/time: a seventh of the plume's rise speed, so the steam leans, not flattens
   relax: 1.0
