@@ -6,3 +6,4 @@ name: masked_iccg
 tol: 1.0e-6
 max_iter: 2000
 warm_start: true
+tau: 0.97              # modified IC(0) (Bridson 2008); 0: plain IC(0)

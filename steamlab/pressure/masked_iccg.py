@@ -11,10 +11,13 @@ so a solid's face, like a wall, has dp/dn = 0 and gets zero normal velocity; a s
 has the row p = 0.  The right-hand side is b = -(h rho / dt) (net face outflow of u*) after
 the faces that are not open are zeroed, so div u = 0 in every fluid cell after
 ``u -= dt / (rho h) (face difference of p)`` on the open faces (to the solver's tolerance;
-the relative residual is the relative L2 norm of the divergence left).  IC(0) is built on
-A without the periodic wrap-around couplings (still SPD).  Where no boundary holds p (a
-closed box), b is projected onto zero mean over the fluid cells.  Without solids it is the
-same projection as ``iccg`` (a test checks they agree), only slower.
+the relative residual is the relative L2 norm of the divergence left).  The preconditioner is
+modified IC(0) (``tau``, Bridson 2008; tau = 0: IC(0)) built on A without the periodic
+wrap-around couplings (still SPD).  Where no boundary holds p (a
+closed box, or a fluid region the solids seal off from every open side and the top), p is
+defined up to a constant per such region: b is projected onto zero mean over each of them
+(over the whole closed box when the solids do not split it), and so is p.  Without solids it
+is the same projection as ``iccg`` (a test checks they agree), only slower.
 """
 from __future__ import annotations
 
@@ -89,9 +92,10 @@ def diagonal(fu, fv, fw, solid, bx, by, out):
 
 
 @jit
-def ic0_factor(fu, fv, fw, diag, inv_e):
-    """1 / E of IC(0) on A without the wrap-around couplings: E_c = A_cc - sum over lower open
-    neighbours n of 1 / E_n (a pivot below a quarter of A_cc is replaced by A_cc)."""
+def ic0_factor(fu, fv, fw, diag, inv_e, tau):
+    """1 / E of modified IC(0) on A without the wrap-around couplings (Bridson 2008): with n the
+    lower open neighbours of c, E_c = A_cc - sum_n 1 / E_n - tau sum_n (open upper couplings of n
+    other than c) / E_n; tau = 0 is plain IC(0).  A pivot below a quarter of A_cc is replaced by A_cc."""
     nz, ny, nx = diag.shape
     for k in range(nz):
         for j in range(ny):
@@ -99,11 +103,14 @@ def ic0_factor(fu, fv, fw, diag, inv_e):
                 d = diag[k, j, i]
                 lower = 0.0
                 if i > 0 and fu[k, j, i]:
-                    lower += inv_e[k, j, i - 1]
+                    o = (fv[k, j + 1, i - 1] if j < ny - 1 else 0) + (fw[k + 1, j, i - 1] if k < nz - 1 else 0)
+                    lower += inv_e[k, j, i - 1] * (1.0 + tau * o)
                 if j > 0 and fv[k, j, i]:
-                    lower += inv_e[k, j - 1, i]
+                    o = (fu[k, j - 1, i + 1] if i < nx - 1 else 0) + (fw[k + 1, j - 1, i] if k < nz - 1 else 0)
+                    lower += inv_e[k, j - 1, i] * (1.0 + tau * o)
                 if k > 0 and fw[k, j, i]:
-                    lower += inv_e[k - 1, j, i]
+                    o = (fu[k - 1, j, i + 1] if i < nx - 1 else 0) + (fv[k - 1, j + 1, i] if j < ny - 1 else 0)
+                    lower += inv_e[k - 1, j, i] * (1.0 + tau * o)
                 e = d - lower
                 if e < 0.25 * d:
                     e = d
@@ -181,22 +188,89 @@ def _dot(a, b, partial):
 
 
 @jit
-def _fluid_mean(a, solid):
-    """Subtract the mean over the fluid cells from them (solid cells stay 0)."""
-    s = 0.0
+def closed_regions(solid, fu, fv, fw, bx, by, label, queue):
+    """Label the fluid regions (cells connected through open faces) that no open side or top
+    reaches, 0, 1, ...; -1 elsewhere (solid cells, regions a p = 0 ghost holds).  In such a
+    region A is singular (p up to a constant) and b sums to zero only up to round-off, so the
+    solver makes that sum exactly zero.  Returns the number of regions; ``queue`` has ncells slots."""
+    nz, ny, nx = solid.shape
+    label[:, :, :] = -2  # -2 fluid, not yet visited; -3 queued
     n = 0
-    for k in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            for i in range(a.shape[2]):
-                if solid[k, j, i] == 0:
-                    s += a[k, j, i]
+    for k0 in range(nz):
+        for j0 in range(ny):
+            for i0 in range(nx):
+                if solid[k0, j0, i0] or label[k0, j0, i0] != -2:
+                    continue
+                label[k0, j0, i0] = -3
+                queue[0] = (k0 * ny + j0) * nx + i0
+                head = 0
+                size = 1
+                held = False
+                while head < size:
+                    c = queue[head]
+                    head += 1
+                    i = c % nx
+                    j = (c // nx) % ny
+                    k = c // (nx * ny)
+                    for d in range(6):
+                        kk, jj, ii = k, j, i
+                        if d == 0:
+                            if not fu[k, j, i]:
+                                continue
+                            ii = i - 1 if i > 0 else (nx - 1 if bx == PERIODIC else -1)
+                        elif d == 1:
+                            if not fu[k, j, i + 1]:
+                                continue
+                            ii = i + 1 if i < nx - 1 else (0 if bx == PERIODIC else -1)
+                        elif d == 2:
+                            if not fv[k, j, i]:
+                                continue
+                            jj = j - 1 if j > 0 else (ny - 1 if by == PERIODIC else -1)
+                        elif d == 3:
+                            if not fv[k, j + 1, i]:
+                                continue
+                            jj = j + 1 if j < ny - 1 else (0 if by == PERIODIC else -1)
+                        elif d == 4:
+                            if not fw[k, j, i]:
+                                continue
+                            kk = k - 1
+                        else:
+                            if not fw[k + 1, j, i]:
+                                continue
+                            kk = k + 1 if k < nz - 1 else -1
+                        if ii < 0 or jj < 0 or kk < 0:
+                            held = True  # an open face on an open side or the top: the ghost p = 0
+                        elif label[kk, jj, ii] == -2:
+                            label[kk, jj, ii] = -3
+                            queue[size] = (kk * ny + jj) * nx + ii
+                            size += 1
+                r = -1 if held else n
+                for q in range(size):
+                    c = queue[q]
+                    label[c // (nx * ny), (c // nx) % ny, c % nx] = r
+                if not held:
                     n += 1
-    m = s / max(n, 1)
+    return n
+
+
+@jit
+def _region_mean(a, label, total, count):
+    """Subtract from the cells of each closed region (``label`` >= 0) their mean; the rest stay."""
+    total[:] = 0.0
+    count[:] = 0
     for k in range(a.shape[0]):
         for j in range(a.shape[1]):
             for i in range(a.shape[2]):
-                if solid[k, j, i] == 0:
-                    a[k, j, i] -= m
+                r = label[k, j, i]
+                if r >= 0:
+                    total[r] += a[k, j, i]
+                    count[r] += 1
+    for k in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            for i in range(a.shape[2]):
+                r = label[k, j, i]
+                if r >= 0:
+                    a[k, j, i] -= total[r] / count[r]
 
 
 @jit
@@ -239,6 +313,7 @@ class MaskedIccgParams:
     tol: float = 1e-6
     max_iter: int = 2000
     warm_start: bool = True
+    tau: float = 0.97  # modified IC(0) (Bridson 2008): about half the iterations of plain IC(0), tau = 0
 
 
 @register("pressure", "masked_iccg", MaskedIccgParams)
@@ -252,6 +327,8 @@ class MaskedIccg:
     def __init__(self, params: MaskedIccgParams, grid: MacGrid | None = None, solids: Solids | None = None,
                  **context):
         _check_solver_params(params.tol, params.max_iter)
+        if not 0.0 <= params.tau <= 1.0:
+            raise ValueError(f"pressure.tau={params.tau!r} is not allowed: the MIC(0) modification in [0, 1] (0: IC(0))")
         self.params = params
         self.grid = None
         self.solids = solids
@@ -265,10 +342,14 @@ class MaskedIccg:
         self.diag = np.zeros(grid.shape)
         diagonal(sol.fu, sol.fv, sol.fw, sol.cell, grid.codes[0], grid.codes[1], self.diag)
         self.inv_e = np.zeros(grid.shape)
-        ic0_factor(sol.fu, sol.fv, sol.fw, self.diag, self.inv_e)
+        ic0_factor(sol.fu, sol.fv, sol.fw, self.diag, self.inv_e, float(self.params.tau))
         self.b, self.r, self.z, self.s, self.q = (np.zeros(grid.shape) for _ in range(5))
         self.x = np.zeros(grid.shape)
         self.partial = np.zeros(grid.nz)
+        self.region = np.zeros(grid.shape, np.int64)
+        self.n_regions = closed_regions(sol.cell, sol.fu, sol.fv, sol.fw, grid.codes[0], grid.codes[1],
+                                        self.region, np.zeros(grid.ncells, np.int64))
+        self.region_total, self.region_count = np.zeros(self.n_regions), np.zeros(self.n_regions, np.int64)
 
     def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
         """Make (u, v, w) divergence free in the fluid cells, zero on every face that is not open;
@@ -283,8 +364,8 @@ class MaskedIccg:
         if dt == 0.0:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         scaled_divergence(u, v, w, -grid.h * rho / dt, self.b, self.partial)
-        if grid.closed:
-            _fluid_mean(self.b, sol.cell)
+        if self.n_regions:
+            _region_mean(self.b, self.region, self.region_total, self.region_count)
         bb = _dot(self.b, self.b, self.partial)
         if bb == 0.0:
             p[...] = 0.0
@@ -296,8 +377,8 @@ class MaskedIccg:
         it, res = pcg(self.b, bb, self.x, self.r, self.z, self.s, self.q, sol.fu, sol.fv, sol.fw, self.diag,
                       self.inv_e, grid.codes[0], grid.codes[1], self.partial, float(pr.tol), int(pr.max_iter),
                       bool(pr.warm_start))
-        if grid.closed:
-            _fluid_mean(self.x, sol.cell)
+        if self.n_regions:
+            _region_mean(self.x, self.region, self.region_total, self.region_count)
         p[...] = self.x
         subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *grid.codes)
         mask_faces(u, v, w, sol.fu, sol.fv, sol.fw)

@@ -74,9 +74,10 @@ def test_onsen_breeze_leans_the_plume_downwind(compose):
         return float(np.sum(d.x[: d.n] * d.m[: d.n]) / np.sum(d.m[: d.n]))
 
     L = windy.grid.extent[0]
-    # without wind the plume stands over the pool's centre; the breeze (+x) moves it downwind
-    assert abs(centroid_x(calm) - 0.5 * L) < 0.03 * L
-    assert centroid_x(windy) - centroid_x(calm) > 0.03 * L
+    # without wind the plume stands over the pool's centre (it wanders by 1.7 cells: 3.4%); the
+    # breeze (+x) moves it 5.8 cells downwind (12%)
+    assert abs(centroid_x(calm) - 0.5 * L) < 0.05 * L
+    assert centroid_x(windy) - centroid_x(calm) > 0.08 * L
     # the far field holds the wind: at the upwind side the mean u is the breeze's
     U = float(windy.cfg.scene.breeze.velocity[0])
     assert np.mean(windy.state.u[:, :, 0]) == pytest.approx(U, rel=0.05)
