@@ -393,7 +393,7 @@ def _in_solid(solid, px, py, pz, inv_h):
 
 @jit(parallel=True)
 def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, h):
-    """:func:`_advance` around solid cells: the move is split into sub-moves of at most one cell
+    """:func:`_advance` around solid cells: the move is split into sub-moves of less than one cell
     per axis (so no wall is tunnelled through), each made axis by axis; an axis whose move would
     end in a solid cell is not moved and its velocity is zeroed (an inelastic stop at the wall).
     A droplet that starts outside the solids therefore never ends inside one."""
@@ -402,7 +402,9 @@ def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, 
         px, py, pz = x[p], y[p], z[p]
         vxp, vyp, vzp = vx[p], vy[p], vz[p]
         dist = max(abs(vxp), abs(vyp), abs(vzp)) * dt * inv_h
-        nsub = max(1, int(math.ceil(dist)))
+        # strictly shorter than a cell: a sub-move of exactly one cell from an ulp before a face
+        # can round into the cell after next, i.e. across a one-cell wall ((4 - ulp) + 1 = 5.0)
+        nsub = max(1, int(math.ceil(dist * (1.0 + 1e-9))))
         sdt = dt / nsub
         f = 0
         for _s in range(nsub):
