@@ -40,7 +40,7 @@ NAMES = {
     "steam_mass": ("1", "total mass of the steam droplets (grid units)"),
     "vapor_mass": ("1", "total water vapour mass, sum of qv h^3 (grid units)"),
     "water_emitted": ("1", "cumulative water vapour the surface gives (its reset of the surface layer)"),
-    "water_outflow": ("1", "cumulative water that left: vapour and droplets through the open top or sides, droplets into the water"),
+    "water_outflow": ("1", "cumulative water that left: vapour and droplets through the open top or sides, droplets reaching the floor (the water, or a dry floor beside it)"),
     "water_budget_error": ("1", "relative water budget error (vapour + steam - initial - emitted + outflow) / (initial + emitted)"),
     "particle_count": ("1", "number of live steam droplets"),
     "kinetic_energy": ("1", "kinetic energy 1/2 sum of face velocity^2 h^3 (grid units, unit density)"),

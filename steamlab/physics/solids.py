@@ -152,9 +152,11 @@ class Solids:
         return int(self.cell.sum())
 
     def contains(self, x, y, z) -> np.ndarray:
-        """Whether the points (length units) lie in a solid cell."""
+        """Whether the points (length units) lie in a solid cell (the cell as the droplet kernels find it,
+        floor(x * (1 / h)), so that both agree on a point within an ulp of a face)."""
         g = self.grid
-        idx = [np.clip(np.floor(np.asarray(c) / g.h).astype(np.int64), 0, n - 1)
+        inv_h = 1.0 / g.h
+        idx = [np.clip(np.floor(np.asarray(c) * inv_h).astype(np.int64), 0, n - 1)
                for c, n in ((z, g.nz), (y, g.ny), (x, g.nx))]
         return self.cell[idx[0], idx[1], idx[2]] == 1
 
