@@ -25,11 +25,11 @@ KEYS = ["run.dt", "run.steps", "grid.h", "grid.shape", "grid.sides", "grid.top",
         "scene.max_particles", "advection", "advection.cfl", "pressure", "pressure.tol", "diffusion", "noise",
         "drag", "seed", "output.fields_every", "output.checkpoint_every", "run.precision", "run.check_every",
         "run.max_cfl", "scene.D_t", "scene.k_b", "diffusion.substep", "scene.saturation", "scene.units", "scene.extinction", "render.extinction",
-        "scene", "nokey", "scene.nokey"]
+        "scene", "nokey", "scene.nokey", "scene.breeze.velocity", "scene.breeze.width", "scene.water"]
 VALUES = st.one_of(
     st.sampled_from(["-1", "0", "1e308", "nan", "inf", "-0.5", "abc", "[1,2]", "[4,4,4]", "[3,2,0]", "null",
                      "true", "periodic", "open", "wall", "float32", "mgpcg", "muscl", "none", "fig3_3", "''",
-                     "buck", "SI", "physical"]),
+                     "buck", "SI", "physical", "teacup", "onsen", "masked_iccg", "[1,0,0]"]),
     st.integers(-5, 40).map(str),
     st.floats(-10, 10, allow_nan=False).map(lambda x: f"{x:.3g}"),
 )
