@@ -6,7 +6,8 @@
 #             with semi-Lagrangian and with muscl; explicit diffusion at 18x its limit,
 #             sub-stepped and with sub-stepping off; stiff drag C_D dt = 10 with both drag
 #             integrators; alpha dt = 5; T_a = 0.1 (Fig 3.3, Fig 3.4) for 1000 steps; zero
-#             sources; one cell thick (ny = 1); a non-cubic grid; a droplet cap below demand.
+#             sources; one cell thick (ny = 1); a non-cubic grid; a droplet cap below demand;
+#             solid obstacles at CFL 4 (the teacup); a strong breeze over the onsen.
 # Hypothesis: every case either stays bounded (finite fields, the face CFL below run.max_cfl, the
 #             water budget closed) or is refused before any work with a message naming the key.
 # Metric:     per case (summary.csv, report.md): steps run of those asked, the maximum speed
@@ -33,4 +34,4 @@ hydra:
     dir: multirun/stability/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      +case: cfl5_semi_lagrangian,cfl5_muscl,explicit_diffusion_substep,explicit_diffusion_refused,stiff_drag_exponential,stiff_drag_explicit,alpha_dt_5,strong_buoyancy_fig3_3,strong_buoyancy_fig3_4,zero_sources,one_cell_thick,non_cubic,particle_cap
+      +case: cfl5_semi_lagrangian,cfl5_muscl,explicit_diffusion_substep,explicit_diffusion_refused,stiff_drag_exponential,stiff_drag_explicit,alpha_dt_5,strong_buoyancy_fig3_3,strong_buoyancy_fig3_4,zero_sources,one_cell_thick,non_cubic,particle_cap,solids_cfl4,strong_breeze
