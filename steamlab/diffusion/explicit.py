@@ -194,6 +194,9 @@ class Explicit:
         :meth:`Boundary.default` (zero-flux scalars; no-slip viscous velocity).
         """
         t0 = time.perf_counter()
+        if self.solids is not None and (loc != "c" or bc is not None):
+            raise ValueError("diffusion=explicit around solids diffuses cell-centred scalars with their zero-flux "
+                             f"walls only; got loc={loc!r}, bc={bc!r} (viscosity with solids is not supported)")
         rules = self._rules.get(grid, bc, loc, q.shape)
         if out.shape != q.shape:
             raise ValueError(f"diffusion: q {q.shape} and out {out.shape} must have the same shape")
@@ -219,7 +222,7 @@ class Explicit:
         lam = (dt / n_sub) / (h * h)
         scratch = self._buffer(q) if n_sub > 1 else None
         src = q
-        masked = self.solids is not None and loc == "c" and bc is None
+        masked = self.solids is not None
         if masked:
             sol = self.solids
             c_arr = q if scalar else coeff
