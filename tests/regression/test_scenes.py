@@ -50,3 +50,35 @@ def test_room_air_lets_diluted_steam_evaporate(compose):
     # at a mixing fraction of 5% the air is under-saturated: steam evaporates higher up
     T, q = s.T_a + 0.05 * (s.T_bottom - s.T_a), s.qv_ambient + 0.05 * (s.qv_bottom + 0.5 * s.qv_bottom_noise)
     assert q < saturation_density_np(T, s.S_a, s.S_b, s.S_s)
+
+
+def _scene_files():
+    from importlib.resources import files
+
+    return sorted(p.name[:-5] for p in (files("steamlab.conf") / "scene").iterdir() if p.name.endswith(".yaml"))
+
+
+def test_every_scene_file_is_found():
+    assert {"fig3_1", "fig3_2", "fig3_3", "fig3_4", "physical", "teacup", "onsen"} <= set(_scene_files())
+
+
+@pytest.mark.parametrize("scene", _scene_files())
+def test_every_scene_runs_and_keeps_its_water(compose, scene):
+    """Each scene file (a new one is picked up by its name) builds with its own plugins, runs 40
+    steps on a small grid with finite fields, makes vapour move and closes its water budget."""
+    from steamlab import diagnostics as dg
+    from steamlab.simulation import build_run
+
+    run = build_run(compose([f"scene={scene}", "grid.shape=[16,12,16]", "render=none", "run.progress=false"]))
+    st, s = run.stepper, run.state
+    W0 = st.initialise()
+    emitted = outflow = 0.0
+    for _ in range(40):
+        rep = st.step(float(run.cfg.run.dt))
+        emitted += rep.emitted
+        outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
+    for k in ("T", "qv", "steam", "u", "v", "w", "p"):
+        assert np.isfinite(getattr(s, k)).all(), k
+    assert dg.max_centre_speed(s.u, s.v, s.w) > 0
+    W = dg.field_sum(s.qv) * run.grid.cell_volume + s.droplets.total_mass()
+    assert abs(W - W0 - emitted + outflow) / (W0 + emitted) < 1e-10
