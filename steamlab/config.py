@@ -70,7 +70,7 @@ class ShapeConfig:
     """A solid (``scene.solids``) or the water's footprint (``scene.water``), in fractions of the
     domain extent (steamlab/physics/solids.py): a box, or a cylinder (a tube when inner > 0)."""
 
-    shape: str = MISSING  # box | cylinder
+    shape: str = MISSING  # box | cylinder (scene.water also: floor, the whole floor, its default)
     lo: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # box: lower corner (x, y, z)
     hi: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # box: upper corner
     centre: List[float] = field(default_factory=lambda: [0.5, 0.5])  # cylinder: the axis (x, y)
@@ -126,7 +126,7 @@ class SceneConfig:
     # solid obstacles (cells whose centre is inside a shape) and the water surface's footprint (null: the floor)
     breeze: BreezeConfig = field(default_factory=BreezeConfig)
     solids: List[ShapeConfig] = field(default_factory=list)
-    water: Optional[ShapeConfig] = None
+    water: ShapeConfig = field(default_factory=lambda: ShapeConfig(shape="floor"))  # floor: all of it
     terms: TermsConfig = field(default_factory=TermsConfig)
 
 

@@ -64,9 +64,10 @@ def build_run(cfg: DictConfig) -> Run:
     dtype = np.dtype(str(cfg.run.precision)).type
     state = State(grid, capacity, dtype)
     try:
-        solids = build_solids(sc, grid)
+        geometry = build_solids(sc, grid)  # the solids and the water's footprint, or None
     except SolidsError as exc:
         raise ConfigError(str(exc)) from None
+    solids = geometry if geometry is not None and geometry.count else None  # what the plugins must honour
     ctx = dict(grid=grid, dt=dt, dtype=dtype, solids=solids)
     advection = build("advection", cfg.advection, **ctx)
     diffusion = build("diffusion", cfg.diffusion, **ctx)
@@ -80,7 +81,7 @@ def build_run(cfg: DictConfig) -> Run:
         if solids is not None:
             check_solids(kind, cfg[kind].name, plugin)
     stepper = Stepper(grid, sc, state, advection=advection, diffusion=diffusion, pressure=pressure,
-                      noise=noise, drag=drag, seed=int(cfg.seed), solids=solids)
+                      noise=noise, drag=drag, seed=int(cfg.seed), solids=geometry)
     stepper.check(dt)
     ck = None
     if cfg.run.get("resume"):

@@ -82,7 +82,8 @@ class Stepper:
         self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
         self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
         self.nu = float(scene.nu) if terms.viscosity else 0.0  # MODEL.md decision 10: off unless nu > 0
-        self.solids = solids
+        water = None if solids is None else solids.water  # a footprint may come without any solid cell
+        self.solids = solids = solids if solids is not None and solids.count else None
         if solids is not None and self.nu > 0.0:
             raise ValueError(f"scene.nu={self.nu:g} with scene.solids is not supported: viscosity has no no-slip "
                              "condition at the solids' walls yet; set scene.nu=0 (the thesis's inviscid air)")
@@ -105,7 +106,7 @@ class Stepper:
                 Q=scene.Q if terms.latent_heat else 0.0, particle_mass=scene.particle_mass, seed=seed,
                 surface_layers=1, saturation=str(scene.saturation), solids=solids)
         self.emitter = Emitter(grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise,
-                               water=None if solids is None else solids.water)
+                               water=water)
 
     def diffusion_maxima(self) -> dict:
         """The largest diffusion coefficient (h^2 / time) of each diffused quantity at the start:

@@ -9,8 +9,8 @@ resolution; a cylinder's radii are fractions of the x extent::
     {shape: cylinder, centre: [x, y], radius: r, inner: r_in, z: [z0, z1]}  # inner > 0: a tube
 
 ``scene.water`` (a shape, its z ignored) restricts the water surface, the emitting bottom
-cell layer, to the columns whose centre lies inside it (null: the whole floor); solid
-bottom cells never emit.
+cell layer, to the columns whose centre lies inside it (``{shape: floor}``, the default: the
+whole floor); solid bottom cells never emit.
 
 A face is *open* when flow may cross it: an interior face between two fluid cells, a
 periodic side's face between two fluid cells, or an open side's or top's face of a fluid
@@ -174,6 +174,8 @@ def build_solids(scene, grid: MacGrid) -> Solids | None:
     (then nothing in the step changes). Raises SolidsError naming the shape that is wrong."""
     shapes = [_plain(s) for s in (scene.get("solids") or [])]
     water_shape = _plain(scene.get("water"))
+    if water_shape is not None and water_shape.get("shape") == "floor":  # the default: the whole floor
+        water_shape = None
     if not shapes and water_shape is None:
         return None
     z, y, x = np.meshgrid(grid.centres("z"), grid.centres("y"), grid.centres("x"), indexing="ij")

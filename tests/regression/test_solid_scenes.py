@@ -122,3 +122,20 @@ def test_the_renderer_and_a_re_render_get_the_solids(compose, tmp_path):
     bare = build("render", compose(["render.width=64", "render.height=64"]).render, grid=built.grid)
     no_cup = bare.render(built.grid, np.zeros(built.grid.shape))
     assert np.abs(img[..., :3].astype(int) - no_cup.astype(int)).max() > 20
+
+
+def test_a_water_footprint_without_solids_keeps_the_box_solvers(compose):
+    """scene.water alone (a pool smaller than the floor, no solid cell) needs no masked plugin:
+    the default fft solver runs, and only the footprint's bottom cells emit."""
+    run = build_run(compose(["scene.water={shape: cylinder, centre: [0.5, 0.5], radius: 0.2}", "render=none",
+                             "grid.shape=[20,20,12]"]))
+    st, s = run.stepper, run.state
+    assert st.solids is None and run.cfg.pressure.name == "fft"
+    water = st.emitter.water.astype(bool)
+    x = (np.arange(20) + 0.5) - 10.0
+    assert np.array_equal(water, np.hypot(x[None, :], x[:, None]) <= 0.2 * 20)
+    st.initialise()
+    for _ in range(5):
+        st.step(0.1)
+    assert np.all(s.qv[0][water] == np.asarray(st.emitter.qv_fix)[water])  # held at the surface values
+    assert np.all(s.qv[0][~water] < np.asarray(st.emitter.qv_fix)[~water])  # the dry floor is air, not held
