@@ -62,8 +62,10 @@ def _param_rows(params_cls, values: dict) -> dict:
 
 
 def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
-    """Every registered plugin, by kind and name: its one-line ``doc``, its ``module`` and its
-    ``params`` ({name: {"type", "default"}}), the defaults being those of its config file
+    """Every registered plugin, by kind and name: its one-line ``doc``, its ``module``, whether it
+    honours solid obstacles (``solids``, its class attribute ``SOLIDS``; a scene with solids needs it
+    of its advection, diffusion and pressure) and its ``params`` ({name: {"type", "default"}}), the
+    defaults being those of its config file
     (``conf/<kind>/<name>.yaml``, or a third-party package's), as ``steamlab <kind>=<name>``
     composes them.  ``kind`` restricts the listing to one kind."""
     from hydra import compose as hydra_compose
@@ -88,7 +90,8 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
                     values = OmegaConf.to_container(hydra_compose(config_name="config", overrides=[f"{k}={name}"])[k])
                 except Exception:  # registered without a config file: the dataclass's defaults
                     values = {}
-                out[k][name] = {"doc": pi.doc, "module": pi.cls.__module__, "params": _param_rows(pi.params, values)}
+                out[k][name] = {"doc": pi.doc, "module": pi.cls.__module__, "params": _param_rows(pi.params, values),
+                                "solids": bool(getattr(pi.cls, "SOLIDS", False))}
     GlobalHydra.instance().clear()
     return out
 
@@ -99,7 +102,8 @@ def format_plugins(listing: dict[str, dict[str, dict]]) -> str:
     for k, plugs in listing.items():
         lines.append(f"{k} ({len(plugs)}): choose with {k}=NAME, set with {k}.PARAM=VALUE")
         for name, p in plugs.items():
-            lines.append(f"  {name:18s} {p['doc']}  [{p['module']}]")
+            solids = "  (honours solids)" if p.get("solids") and k in ("advection", "diffusion", "pressure") else ""
+            lines.append(f"  {name:18s} {p['doc']}  [{p['module']}]{solids}")
             for pname, row in p["params"].items():
                 lines.append(f"      {pname}: {row['type']} = {row['default']!r}")
         lines.append("")

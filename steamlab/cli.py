@@ -167,7 +167,11 @@ def plugins_main(argv=None) -> None:
     ap.add_argument("--json", action="store_true", help="print JSON instead of text")
     a = ap.parse_args(argv)
     listing = plugins(a.kind)
-    print(json.dumps(listing, indent=2, default=str) if a.json else format_plugins(listing))
+    try:
+        print(json.dumps(listing, indent=2, default=str) if a.json else format_plugins(listing))
+        sys.stdout.flush()
+    except BrokenPipeError:  # `steamlab-plugins | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 def export_main(argv=None) -> None:

@@ -318,7 +318,7 @@ class MaskedIccgParams:
 
 @register("pressure", "masked_iccg", MaskedIccgParams)
 class MaskedIccg:
-    """The pressure projection that honours solid obstacles (``scene.solids``)."""
+    """Modified-IC(0) CG on the matrix of the open faces: the projection that honours solid obstacles."""
 
     SIDES = ("wall", "periodic", "open")
     TOPS = ("open", "wall")

@@ -58,6 +58,9 @@ def test_plugins_lists_every_registered_plugin_with_its_config_defaults():
         for p, row in params.items():
             assert row["default"] == cfg[p], (kind, name, p)
         assert listing[kind][name]["doc"] and listing[kind][name]["module"] == f"steamlab.{kind}.{name}"
+    # the plugins a scene with solids may use say so
+    honour = {k: sorted(n for n, p in listing[k].items() if p["solids"]) for k in ("advection", "diffusion", "pressure")}
+    assert honour == {"advection": ["muscl"], "diffusion": ["explicit", "none"], "pressure": ["masked_iccg"]}
     assert list(steamlab.plugins("drag")) == ["drag"]
 
 
