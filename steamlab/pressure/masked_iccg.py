@@ -30,7 +30,7 @@ from numba import prange
 
 from steamlab.grid import PERIODIC, MacGrid
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (cg_direction, cg_update, enforce_boundaries, scaled_divergence,
+from steamlab.kernels.mac import (cg_direction, cg_update, dot, enforce_boundaries, scaled_divergence,
                                   subtract_gradient_bc, sum_partials)
 from steamlab.physics.solids import Solids, mask_faces
 from steamlab.registry import register
@@ -175,18 +175,6 @@ def residual(b, x, r, fu, fv, fw, diag, bx, by, partial):
     return sum_partials(partial, nz)
 
 
-@jit(parallel=True)
-def _dot(a, b, partial):
-    nz, ny, nx = a.shape
-    for k in prange(nz):
-        acc = 0.0
-        for j in range(ny):
-            for i in range(nx):
-                acc += a[k, j, i] * b[k, j, i]
-        partial[k] = acc
-    return sum_partials(partial, nz)
-
-
 @jit
 def closed_regions(solid, fu, fv, fw, bx, by, label, queue):
     """Label the fluid regions (cells connected through open faces) that no open side or top
@@ -287,7 +275,7 @@ def pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, inv_e, bx, by, partial, tol, max
         return 0, math.sqrt(rr / bb)
     ic0_apply(fu, fv, fw, inv_e, r, z)
     s[:, :, :] = z
-    rz = _dot(r, z, partial)
+    rz = dot(r, z, partial)
     it = 0
     while it < max_iter:
         it += 1
@@ -298,7 +286,7 @@ def pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, inv_e, bx, by, partial, tol, max
         if rr <= target:
             break
         ic0_apply(fu, fv, fw, inv_e, r, z)
-        rz_new = _dot(r, z, partial)
+        rz_new = dot(r, z, partial)
         cg_direction(s, z, rz_new / rz)
         rz = rz_new
     return it, math.sqrt(rr / bb)
@@ -366,7 +354,7 @@ class MaskedIccg:
         scaled_divergence(u, v, w, -grid.h * rho / dt, self.b, self.partial)
         if self.n_regions:
             _region_mean(self.b, self.region, self.region_total, self.region_count)
-        bb = _dot(self.b, self.b, self.partial)
+        bb = dot(self.b, self.b, self.partial)
         if bb == 0.0:
             p[...] = 0.0
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
