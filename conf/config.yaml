@@ -1,7 +1,7 @@
 # steamlab's primary config.  `steamlab` with no arguments runs the thesis's Fig 3.1
 # scene on a 32^3 grid.  Every group below is a plugin kind (conf/<group>/<name>.yaml
 # is steamlab/<group>/<name>.py); the keys after the defaults are typed by
-# steamlab.config.Config, so a misspelt key or a wrong type fails before the run.
+# steamlab.core.config.Config, so a misspelt key or a wrong type fails before the run.
 # advection=muscl and pressure=fft are the defaults because they sit on the Pareto fronts
 # of the speed-against-error study (README.md); the thesis's semi_lagrangian and iccg
 # are one override away, and the Table 3.1 and Benard studies pin them.

@@ -1,4 +1,5 @@
 """A Python API over the same Hydra configs as the command line (for notebooks and tests)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,7 +13,7 @@ def compose(overrides: list[str] | None = None) -> DictConfig:
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from .config import store
+    from steamlab.core.config import store
 
     store()
     GlobalHydra.instance().clear()
@@ -29,7 +30,7 @@ def run(cfg: DictConfig | list[str] | None = None, out_dir: str | Path | None = 
     SimulationError after writing what it had."""
     import datetime as _dt
 
-    from .simulation import build_run, run_simulation
+    from steamlab.core.simulation import build_run, run_simulation
 
     if cfg is None or isinstance(cfg, (list, tuple)):
         cfg = compose(list(cfg or []))
@@ -73,8 +74,8 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    from .config import store
-    from .registry import KINDS, PluginError, info, names
+    from steamlab.core.config import store
+    from steamlab.core.registry import KINDS, PluginError, info, names
 
     if kind is not None and kind not in KINDS:
         raise PluginError(f"unknown plugin kind {kind!r}; kinds are {', '.join(KINDS)}")
@@ -82,7 +83,7 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
     GlobalHydra.instance().clear()
     out: dict[str, dict[str, dict]] = {}
     with initialize_config_module(config_module="steamlab.conf", version_base="1.3"):
-        for k in ([kind] if kind else KINDS):
+        for k in [kind] if kind else KINDS:
             out[k] = {}
             for name in names(k):
                 pi = info(k, name)
@@ -90,8 +91,12 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
                     values = OmegaConf.to_container(hydra_compose(config_name="config", overrides=[f"{k}={name}"])[k])
                 except Exception:  # registered without a config file: the dataclass's defaults
                     values = {}
-                out[k][name] = {"doc": pi.doc, "module": pi.cls.__module__, "params": _param_rows(pi.params, values),
-                                "solids": bool(getattr(pi.cls, "SOLIDS", False))}
+                out[k][name] = {
+                    "doc": pi.doc,
+                    "module": pi.cls.__module__,
+                    "params": _param_rows(pi.params, values),
+                    "solids": bool(getattr(pi.cls, "SOLIDS", False)),
+                }
     GlobalHydra.instance().clear()
     return out
 
@@ -112,6 +117,6 @@ def format_plugins(listing: dict[str, dict[str, dict]]) -> str:
 
 def open_run(path: str | Path) -> dict:
     """The run's xarray datasets: {'diagnostics': ..., 'fields': ...}."""
-    from .io.netcdf import open_run as _open
+    from steamlab.records.netcdf import open_run as _open
 
     return _open(path)

@@ -1,4 +1,5 @@
 """Shared fixtures: composing configs the way the command line does."""
+
 from __future__ import annotations
 
 import os

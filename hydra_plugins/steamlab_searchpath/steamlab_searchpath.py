@@ -11,7 +11,7 @@ the absolute folder of the package ``steamlab.experiments`` when that is importa
 ``<repo>/experiments`` beside the ``steamlab`` package.
 
 Third-party plugins' configs: every entry point of the group ``steamlab.conf``
-(``steamlab.registry.config_search_paths``) names a package, or a search-path string,
+(``steamlab.core.registry.config_search_paths``) names a package, or a search-path string,
 whose ``<kind>/<name>.yaml`` files join steamlab's config groups.  The plugin appends
 each after steamlab's own ``conf/`` (so a built-in config of the same name wins), with
 the provider ``steamlab.conf:<entry point name>``.  A package declares, beside the
@@ -24,6 +24,7 @@ Hydra finds these classes by scanning the ``hydra_plugins`` namespace, which wor
 wheels but not for setuptools' default (PEP 660) editable installs; ``register()``
 registers them explicitly and is safe to call in addition to the scan.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -82,7 +83,7 @@ class ExperimentsConfigSource(ConfigSource):
         if path == GROUP:
             return ""
         if path.startswith(GROUP + "/"):
-            return path[len(GROUP) + 1:]
+            return path[len(GROUP) + 1 :]
         return None
 
     def load_config(self, config_path: str) -> ConfigResult:
@@ -133,7 +134,7 @@ class SteamlabSearchPathPlugin(SearchPathPlugin):
 def plugin_config_paths() -> list[tuple[str, str]]:
     """``(provider, path)`` of the third-party config folders (entry points ``steamlab.conf``)."""
     try:
-        from steamlab.registry import config_search_paths
+        from steamlab.core.registry import config_search_paths
     except ImportError:
         return []
     return config_search_paths()

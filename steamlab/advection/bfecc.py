@@ -1,12 +1,13 @@
 """``advection=bfecc``: back and forth error compensation and correction (Kim et al. 2005)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..registry import register
-from .corrected import CorrectedScheme
+from steamlab.advection.corrected import CorrectedScheme
+from steamlab.core.registry import register
 
 
 @dataclass

@@ -4,13 +4,14 @@ Both combine forward and backward linear semi-Lagrangian steps (kernels/backtrac
 then limit the result to the extrema of the 8 samples around each departure point, so
 they create no new extrema.  Scratch arrays are allocated once per field shape.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, limit_to_departure
-from ..kernels.interp import periodic_mask
-from .semi_lagrangian import BACKTRACES, _check
+from steamlab.advection.semi_lagrangian import BACKTRACES, _check
+from steamlab.kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, limit_to_departure
+from steamlab.kernels.interp import periodic_mask
 
 
 class CorrectedScheme:
@@ -26,8 +27,9 @@ class CorrectedScheme:
 
     def __init__(self, params, grid=None, dtype=np.float64, **context) -> None:
         if params.backtrace not in BACKTRACES:
-            raise ValueError(f"advection.backtrace={params.backtrace!r} is not supported; "
-                             f"allowed: {', '.join(BACKTRACES)}")
+            raise ValueError(
+                f"advection.backtrace={params.backtrace!r} is not supported; allowed: {', '.join(BACKTRACES)}"
+            )
         self.params = params
         self._rk2 = int(params.backtrace == "rk2")
         self._scratch: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
@@ -44,17 +46,57 @@ class CorrectedScheme:
     def _sl(self, q, off, u, v, w, s, box, out):
         # the room's air enters on forward passes only; a reverse pass (s < 0) back-traces
         # downstream, where an open side is an outflow (zero gradient)
-        advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2, out, box[3],
-                      box[4] if s > 0 else 0, box[5])
+        advect_linear(
+            q,
+            off[0],
+            off[1],
+            off[2],
+            u,
+            v,
+            w,
+            s,
+            box[0],
+            box[1],
+            box[2],
+            self._rk2,
+            out,
+            box[3],
+            box[4] if s > 0 else 0,
+            box[5],
+        )
 
     def _limit(self, q, off, u, v, w, s, box, candidate, fallback, out):
-        limit_to_departure(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], self._rk2,
-                           candidate, fallback, self.revert, out, box[3], box[4])
+        limit_to_departure(
+            q,
+            off[0],
+            off[1],
+            off[2],
+            u,
+            v,
+            w,
+            s,
+            box[0],
+            box[1],
+            box[2],
+            self._rk2,
+            candidate,
+            fallback,
+            self.revert,
+            out,
+            box[3],
+            box[4],
+        )
 
     def _run(self, grid, q, off, u, v, w, dt, out, inflow=None):
         opn = int(inflow is not None and grid.sides == "open")
-        box = (float(grid.nx), float(grid.ny), float(grid.nz), periodic_mask(grid.codes), opn,
-               float(inflow) if opn else 0.0)
+        box = (
+            float(grid.nx),
+            float(grid.ny),
+            float(grid.nz),
+            periodic_mask(grid.codes),
+            opn,
+            float(inflow) if opn else 0.0,
+        )
         self._step(q, off, u, v, w, float(dt) / grid.h, box, out)
 
     def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:

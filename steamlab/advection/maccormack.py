@@ -1,12 +1,13 @@
 """``advection=maccormack``: the modified MacCormack scheme of Selle et al. (2008)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..registry import register
-from .corrected import CorrectedScheme
+from steamlab.advection.corrected import CorrectedScheme
+from steamlab.core.registry import register
 
 
 @dataclass

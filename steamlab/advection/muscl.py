@@ -12,6 +12,7 @@ of at most ``cfl``; a larger step is split into n = ceil(CFL / cfl) equal sub-st
 The velocity's self-advection is not conservative by nature of the MAC staggering;
 this plugin hands it to linear semi-Lagrangian.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,11 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..kernels.backtrace import OFF_U, OFF_V, OFF_W, advect_linear
-from ..kernels.interp import periodic_mask
-from ..kernels.jit import jit
-from ..registry import register
-from .semi_lagrangian import _check
+from steamlab.advection.semi_lagrangian import _check
+from steamlab.core.registry import register
+from steamlab.kernels.backtrace import OFF_U, OFF_V, OFF_W, advect_linear
+from steamlab.kernels.interp import periodic_mask
+from steamlab.kernels.jit import jit
 
 
 @dataclass
@@ -76,8 +77,13 @@ def _fluxes(q, u, v, w, bx, by, opn, inflow, fx, fy, fz):
                     if 2 <= f <= nx - 2:
                         qf = _face(q[k, j, f - 2], q[k, j, f - 1], q[k, j, f], q[k, j, f + 1], vel)
                     elif 0 < f < nx or px:
-                        qf = _face(q[k, j, _ix(f - 2, nx, px)], q[k, j, _ix(f - 1, nx, px)], q[k, j, _ix(f, nx, px)],
-                                   q[k, j, _ix(f + 1, nx, px)], vel)
+                        qf = _face(
+                            q[k, j, _ix(f - 2, nx, px)],
+                            q[k, j, _ix(f - 1, nx, px)],
+                            q[k, j, _ix(f, nx, px)],
+                            q[k, j, _ix(f + 1, nx, px)],
+                            vel,
+                        )
                     elif bx == 2:
                         entering = (vel > 0.0) == (f == 0)
                         qf = inflow if (opn and entering) else (q[k, j, 0] if f == 0 else q[k, j, nx - 1])
@@ -92,8 +98,13 @@ def _fluxes(q, u, v, w, bx, by, opn, inflow, fx, fy, fz):
                     if inner:
                         qf = _face(q[k, f - 2, i], q[k, f - 1, i], q[k, f, i], q[k, f + 1, i], vel)
                     elif 0 < f < ny or py:
-                        qf = _face(q[k, _ix(f - 2, ny, py), i], q[k, _ix(f - 1, ny, py), i], q[k, _ix(f, ny, py), i],
-                                   q[k, _ix(f + 1, ny, py), i], vel)
+                        qf = _face(
+                            q[k, _ix(f - 2, ny, py), i],
+                            q[k, _ix(f - 1, ny, py), i],
+                            q[k, _ix(f, ny, py), i],
+                            q[k, _ix(f + 1, ny, py), i],
+                            vel,
+                        )
                     elif by == 2:
                         entering = (vel > 0.0) == (f == 0)
                         qf = inflow if (opn and entering) else (q[k, 0, i] if f == 0 else q[k, ny - 1, i])
@@ -132,8 +143,9 @@ def _update(base, q, fx, fy, fz, inv_h, a, b, c, out):
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
-                net = ((((-fx[k, j, i] + fx[k, j, i + 1]) - fy[k, j, i]) + fy[k, j + 1, i]) - fz[k, j, i]) \
-                    + fz[k + 1, j, i]
+                net = ((((-fx[k, j, i] + fx[k, j, i + 1]) - fy[k, j, i]) + fy[k, j + 1, i]) - fz[k, j, i]) + fz[
+                    k + 1, j, i
+                ]
                 val = (a * base[k, j, i] + b * q[k, j, i]) + c * (-net * inv_h)
                 out[k, j, i] = val if not (-TINY < val < TINY) else 0.0
 
@@ -147,8 +159,11 @@ def _cfl(u, v, w, dt_over_h, partial):
         m = 0.0
         for j in range(ny):
             for i in range(nx):
-                s = (max(abs(u[k, j, i]), abs(u[k, j, i + 1])) + max(abs(v[k, j, i]), abs(v[k, j + 1, i]))
-                     + max(abs(w[k, j, i]), abs(w[k + 1, j, i])))
+                s = (
+                    max(abs(u[k, j, i]), abs(u[k, j, i + 1]))
+                    + max(abs(v[k, j, i]), abs(v[k, j + 1, i]))
+                    + max(abs(w[k, j, i]), abs(w[k + 1, j, i]))
+                )
                 if not (s <= m):
                     m = s
         partial[k] = m
@@ -201,9 +216,11 @@ class Muscl:
             raise ValueError("advection=muscl: the velocity is not finite")
         n = max(1, math.ceil(c / self.params.cfl - 1e-12))
         if n > self.params.max_substeps:
-            raise ValueError(f"advection=muscl: CFL {c:.3g} at dt={dt} needs {n} sub-steps of CFL "
-                             f"<= {self.params.cfl}, more than advection.max_substeps={self.params.max_substeps}; "
-                             "lower run.dt or raise advection.max_substeps")
+            raise ValueError(
+                f"advection=muscl: CFL {c:.3g} at dt={dt} needs {n} sub-steps of CFL "
+                f"<= {self.params.cfl}, more than advection.max_substeps={self.params.max_substeps}; "
+                "lower run.dt or raise advection.max_substeps"
+            )
         return n
 
     def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:

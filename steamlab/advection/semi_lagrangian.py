@@ -8,23 +8,25 @@ boundary (MODEL: inflow takes the boundary value).  The kernels work in grid uni
 (positions divided by h) so that dt = 0 or zero velocity lands exactly on the samples
 and copies the input bit for bit.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.backtrace import OFF_C as _OFF_C
-from ..kernels.backtrace import OFF_U as _OFF_U
-from ..kernels.backtrace import OFF_V as _OFF_V
-from ..kernels.backtrace import OFF_W as _OFF_W
-from ..kernels.backtrace import advect_cubic as _advect_cubic
-from ..kernels.backtrace import advect_linear as _advect_linear
-from ..kernels.interp import periodic_mask
-from ..registry import register
+from steamlab.core.registry import register
+from steamlab.kernels.backtrace import OFF_C as _OFF_C
+from steamlab.kernels.backtrace import OFF_U as _OFF_U
+from steamlab.kernels.backtrace import OFF_V as _OFF_V
+from steamlab.kernels.backtrace import OFF_W as _OFF_W
+from steamlab.kernels.backtrace import advect_cubic as _advect_cubic
+from steamlab.kernels.backtrace import advect_linear as _advect_linear
+from steamlab.kernels.interp import periodic_mask
 
 INTERPOLATIONS = ("linear", "monotone_cubic")
 BACKTRACES = ("euler", "rk2")
+
 
 @dataclass
 class SemiLagrangianParams:
@@ -70,9 +72,22 @@ class SemiLagrangian:
     def _run(self, grid, q, off, u, v, w, dt, out, inflow=None) -> None:
         opn = int(inflow is not None and grid.sides == "open")
         self._kernel(
-            q, off[0], off[1], off[2], u, v, w, float(dt) / grid.h,
-            float(grid.nx), float(grid.ny), float(grid.nz), self._rk2, out, periodic_mask(grid.codes),
-            opn, float(inflow) if opn else 0.0,
+            q,
+            off[0],
+            off[1],
+            off[2],
+            u,
+            v,
+            w,
+            float(dt) / grid.h,
+            float(grid.nx),
+            float(grid.ny),
+            float(grid.nz),
+            self._rk2,
+            out,
+            periodic_mask(grid.codes),
+            opn,
+            float(inflow) if opn else 0.0,
         )
 
     def _check_velocity(self, grid, u, v, w) -> None:

@@ -29,6 +29,7 @@ zero-gradient).
 Every plugin turns a (Boundary, loc, shape) into :class:`Rules` once and caches them;
 the kernel :func:`stencil` takes the rules' arrays, so nothing is allocated per step.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..grid import OPEN, PERIODIC, WALL
-from ..kernels.jit import jit
+from steamlab.core.grid import OPEN, PERIODIC, WALL
+from steamlab.kernels.jit import jit
 
 NEUMANN, DIRICHLET, PERIODIC_BC = "neumann", "dirichlet", "periodic"
 KINDS = (NEUMANN, DIRICHLET, PERIODIC_BC)
@@ -68,12 +69,13 @@ class Boundary:
         for a in range(3):
             lo, hi = kinds[2 * a], kinds[2 * a + 1]
             if (lo == PERIODIC_BC) != (hi == PERIODIC_BC):
-                raise ValueError(f"Boundary {FACES[2 * a]}={lo} and {FACES[2 * a + 1]}={hi}: "
-                                 "periodic faces come in opposite pairs")
+                raise ValueError(
+                    f"Boundary {FACES[2 * a]}={lo} and {FACES[2 * a + 1]}={hi}: periodic faces come in opposite pairs"
+                )
         object.__setattr__(self, "kinds", kinds)
         object.__setattr__(self, "values", values)
 
-    def with_face(self, face: str, kind: str, value: float = 0.0) -> "Boundary":
+    def with_face(self, face: str, kind: str, value: float = 0.0) -> Boundary:
         """A copy with one face changed, e.g. ``bc.with_face('z_lo', 'dirichlet', 1.5)``."""
         n = FACES.index(face)
         kinds, values = list(self.kinds), list(self.values)
@@ -87,24 +89,26 @@ class Boundary:
         return kind[bx], kind[by], kind[bt]
 
     @classmethod
-    def scalar(cls, grid, bottom: float | None = None, top: float | None = None) -> "Boundary":
+    def scalar(cls, grid, bottom: float | None = None, top: float | None = None) -> Boundary:
         """A scalar's conditions on ``grid``: periodic sides wrap, every other face is zero-flux;
         ``bottom`` / ``top`` given: a Dirichlet plate holding that value on the bottom / top face."""
         sx, sy, _ = cls._sides(grid, NEUMANN)
         zlo = NEUMANN if bottom is None else DIRICHLET
         zhi = NEUMANN if top is None else DIRICHLET
-        return cls((sx, sx, sy, sy, zlo, zhi),
-                   (0.0, 0.0, 0.0, 0.0, 0.0 if bottom is None else bottom, 0.0 if top is None else top))
+        return cls(
+            (sx, sx, sy, sy, zlo, zhi),
+            (0.0, 0.0, 0.0, 0.0, 0.0 if bottom is None else bottom, 0.0 if top is None else top),
+        )
 
     @classmethod
-    def velocity(cls, grid) -> "Boundary":
+    def velocity(cls, grid) -> Boundary:
         """Viscous conditions for u, v and w alike: walls and the bottom dirichlet 0 (no-slip tangentially,
         zero normal velocity), periodic sides wrap, open sides and an open top zero-gradient."""
         sx, sy, st = cls._sides(grid, DIRICHLET)
         return cls((sx, sx, sy, sy, DIRICHLET, st), (0.0,) * 6)
 
     @classmethod
-    def default(cls, grid, loc: str) -> "Boundary":
+    def default(cls, grid, loc: str) -> Boundary:
         """What ``diffuse(..., bc=None, loc=loc)`` uses: :meth:`scalar` for 'c', :meth:`velocity` for u, v, w."""
         if loc not in LOCS:
             raise ValueError(f"diffusion: loc={loc!r} is not an array location; allowed: {', '.join(LOCS)}")
@@ -349,11 +353,39 @@ def apply_stencil(rules: Rules, x, coeff, s_lin, s_con, out, diag=None) -> None:
     with_diag = diag is not None
     dg = diag if with_diag else out
     if np.ndim(coeff) == 0:
-        stencil(x, x, float(coeff), False, s_lin, s_con, rules.start, rules.stop, rules.other, rules.gs, rules.gc,
-                out, dg, with_diag)
+        stencil(
+            x,
+            x,
+            float(coeff),
+            False,
+            s_lin,
+            s_con,
+            rules.start,
+            rules.stop,
+            rules.other,
+            rules.gs,
+            rules.gc,
+            out,
+            dg,
+            with_diag,
+        )
     else:
-        stencil(x, coeff, 0.0, True, s_lin, s_con, rules.start, rules.stop, rules.other, rules.gs, rules.gc,
-                out, dg, with_diag)
+        stencil(
+            x,
+            coeff,
+            0.0,
+            True,
+            s_lin,
+            s_con,
+            rules.start,
+            rules.stop,
+            rules.other,
+            rules.gs,
+            rules.gc,
+            out,
+            dg,
+            with_diag,
+        )
 
 
 class RulesCache:

@@ -13,6 +13,7 @@ included) for dt <= dt_lim = h^2 / (S D_max), S the stencil's largest diagonal w
 faces; a Dirichlet face on a cell-centred axis (ghost = 2 value - interior) raises that
 axis's 2 to 3 (4 for a one-cell axis between two), so up to 9 in a corner.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,14 +21,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-
 from numba import prange
 
-from ..grid import PERIODIC
-from ..kernels.jit import jit
-from ..registry import register
-from ..types import SolveStats
-from .bc import Boundary, Rules, RulesCache, apply_stencil, boundary_nodes
+from steamlab.core.grid import PERIODIC
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
+from steamlab.diffusion.bc import Boundary, Rules, RulesCache, apply_stencil, boundary_nodes
+from steamlab.kernels.jit import jit
 
 
 class DiffusionStabilityError(ValueError):
@@ -177,7 +177,7 @@ class Explicit:
 
     def check_dt(self, dt: float, d_max: float, h: float) -> None:
         """Raise DiffusionStabilityError now if a step of dt with coefficients up to d_max would
-        (the build-time check of :meth:`steamlab.stepper.Stepper.check`)."""
+        (the build-time check of :meth:`steamlab.core.stepper.Stepper.check`)."""
         if dt > 0.0 and d_max > 0.0:
             self.substeps(dt, d_max, h)
 
@@ -195,8 +195,10 @@ class Explicit:
         """
         t0 = time.perf_counter()
         if self.solids is not None and (loc != "c" or bc is not None):
-            raise ValueError("diffusion=explicit around solids diffuses cell-centred scalars with their zero-flux "
-                             f"walls only; got loc={loc!r}, bc={bc!r} (viscosity with solids is not supported)")
+            raise ValueError(
+                "diffusion=explicit around solids diffuses cell-centred scalars with their zero-flux "
+                f"walls only; got loc={loc!r}, bc={bc!r} (viscosity with solids is not supported)"
+            )
         rules = self._rules.get(grid, bc, loc, q.shape)
         if out.shape != q.shape:
             raise ValueError(f"diffusion: q {q.shape} and out {out.shape} must have the same shape")
@@ -230,8 +232,20 @@ class Explicit:
             # ping-pong so that the last sub-step writes into out
             dst = out if (n_sub - 1 - s) % 2 == 0 else scratch
             if masked:
-                masked_step(src, c_arr, d_max, not scalar, lam, sol.cell, sol.fu, sol.fv, sol.fw,
-                            grid.codes[0], grid.codes[1], dst)
+                masked_step(
+                    src,
+                    c_arr,
+                    d_max,
+                    not scalar,
+                    lam,
+                    sol.cell,
+                    sol.fu,
+                    sol.fv,
+                    sol.fw,
+                    grid.codes[0],
+                    grid.codes[1],
+                    dst,
+                )
             else:
                 apply_stencil(rules, src, coeff, lam, lam, dst)
             src = dst

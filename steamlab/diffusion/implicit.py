@@ -11,6 +11,7 @@ solve); conjugate gradients with a Jacobi preconditioner solve it to a relative 
 stable and keeps the maximum principle; theta = 1/2 (Crank–Nicolson) is second order in
 time.  With zero-flux and periodic faces mass is conserved to the solver tolerance.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,11 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..kernels.jit import jit
-from ..kernels.mac import cg_direction, cg_update, dot
-from ..registry import register
-from ..types import SolveStats
-from .bc import Boundary, RulesCache, apply_stencil, boundary_nodes
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
+from steamlab.diffusion.bc import Boundary, RulesCache, apply_stencil, boundary_nodes
+from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import cg_direction, cg_update, dot
 
 
 @dataclass
@@ -62,11 +63,14 @@ class Implicit:
 
     def __init__(self, params: ImplicitParams, grid=None, dt=None, **context) -> None:
         if not 0.5 <= params.theta <= 1.0:
-            raise ValueError(f"diffusion.theta={params.theta!r} is not allowed: 0.5 (Crank-Nicolson) to 1 "
-                             "(backward Euler); below 1/2 the scheme is only conditionally stable")
+            raise ValueError(
+                f"diffusion.theta={params.theta!r} is not allowed: 0.5 (Crank-Nicolson) to 1 "
+                "(backward Euler); below 1/2 the scheme is only conditionally stable"
+            )
         if not (params.tol > 0 and params.max_iter >= 1):
-            raise ValueError(f"diffusion.tol must be > 0 and diffusion.max_iter >= 1, got {params.tol!r}, "
-                             f"{params.max_iter!r}")
+            raise ValueError(
+                f"diffusion.tol must be > 0 and diffusion.max_iter >= 1, got {params.tol!r}, {params.max_iter!r}"
+            )
         self.params = params
         self._rules = RulesCache()
         self._work = {}
@@ -106,7 +110,7 @@ class Implicit:
                 out[...] = q
                 return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         th = self.params.theta
-        s = dt / grid.h ** 2
+        s = dt / grid.h**2
         apply_stencil(rules, q, c, (1.0 - th) * s, s, wk.rhs)  # rhs = (I + (1 - theta) s L) q + s C
         out[...] = q  # warm start
         apply_stencil(rules, out, c, -th * s, 0.0, wk.ap, wk.diag)  # A out and A's diagonal

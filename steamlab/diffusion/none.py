@@ -1,4 +1,5 @@
 """No diffusion: ``diffusion=none`` copies q to out."""
+
 from __future__ import annotations
 
 import time
@@ -6,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..registry import register
-from ..types import SolveStats
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
 
 
 @dataclass

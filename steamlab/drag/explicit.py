@@ -4,6 +4,7 @@ v_s += dt (-k (v_s - v_air) + g), k = C_D |v_s - v_air|^(beta - 1) (MODEL.md dec
 For beta = 1 the scheme is stable only for C_D dt < 2 (and monotone for C_D dt <= 1),
 so it refuses C_D dt > max_kdt.  A reference and a cheap baseline for drag=exponential.
 """
+
 from __future__ import annotations
 
 import math
@@ -11,10 +12,10 @@ from dataclasses import dataclass
 
 from numba import prange
 
+from steamlab.core.registry import register
 from steamlab.drag.exponential import check_drag_args
 from steamlab.kernels.interp import periodic_mask, sample_velocity, velocity_clamped
 from steamlab.kernels.jit import jit
-from steamlab.registry import register
 
 
 @jit(parallel=True)
@@ -72,6 +73,23 @@ class ExplicitDrag:
             return
         gx, gy, gz = gravity
         d = droplets
-        _explicit_kernel(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, u, v, w, 1.0 / grid.h,
-                         float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz),
-                         periodic_mask(grid.codes))
+        _explicit_kernel(
+            d.x,
+            d.y,
+            d.z,
+            d.vx,
+            d.vy,
+            d.vz,
+            d.n,
+            u,
+            v,
+            w,
+            1.0 / grid.h,
+            float(dt),
+            float(C_D),
+            float(beta),
+            float(gx),
+            float(gy),
+            float(gz),
+            periodic_mask(grid.codes),
+        )

@@ -10,6 +10,7 @@ v_s = v_air exactly the rate is infinite and the step ends at v_air (the limit o
 frozen-rate map), also under gravity; once the air at the droplet differs, the rate is
 finite again.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,9 +18,9 @@ from dataclasses import dataclass
 
 from numba import prange
 
+from steamlab.core.registry import register
 from steamlab.kernels.interp import periodic_mask, sample_velocity, velocity_clamped
 from steamlab.kernels.jit import jit
-from steamlab.registry import register
 
 
 @jit(inline="always")
@@ -74,7 +75,8 @@ class ExponentialParams:
 
 @register("drag", "exponential", ExponentialParams)
 class ExponentialDrag:
-    """Exponential relaxation toward the air velocity: exact for beta = 1, semi-implicit otherwise; stable for any dt."""
+    """Exponential relaxation toward the air velocity: exact for beta = 1, semi-implicit
+    otherwise; stable for any dt."""
 
     def __init__(self, params: ExponentialParams, **context):
         self.params = params
@@ -86,6 +88,23 @@ class ExponentialDrag:
             return
         gx, gy, gz = gravity
         d = droplets
-        _exponential_kernel(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, u, v, w, 1.0 / grid.h,
-                            float(dt), float(C_D), float(beta), float(gx), float(gy), float(gz),
-                            periodic_mask(grid.codes))
+        _exponential_kernel(
+            d.x,
+            d.y,
+            d.z,
+            d.vx,
+            d.vy,
+            d.vz,
+            d.n,
+            u,
+            v,
+            w,
+            1.0 / grid.h,
+            float(dt),
+            float(C_D),
+            float(beta),
+            float(gx),
+            float(gy),
+            float(gz),
+            periodic_mask(grid.codes),
+        )

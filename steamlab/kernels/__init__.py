@@ -1,4 +1,5 @@
 """Numba kernels shared by several plugins, and the one jit wrapper (:func:`jit`)."""
-from .jit import jit
+
+from steamlab.kernels.jit import jit
 
 __all__ = ["jit"]

@@ -8,13 +8,14 @@ domain box [0, nx] x [0, ny] x [0, nz] except along periodic axes (``per``, as i
 sides) a sample whose departure point lies beyond a side takes the value ``inflow``
 (the room's air entering), instead of the clipped boundary value (zero gradient).
 """
+
 from __future__ import annotations
 
 import numba
 
-from .cubic import sample_monotone_cubic
-from .interp import axis_index, clamp_index, sample_linear, sample_velocity, trilinear_clamped
-from .jit import jit
+from steamlab.kernels.cubic import sample_monotone_cubic
+from steamlab.kernels.interp import axis_index, clamp_index, sample_linear, sample_velocity, trilinear_clamped
+from steamlab.kernels.jit import jit
 
 # Sample offsets (in cells) of the cell centres and of the u, v, w faces.
 OFF_C = (0.5, 0.5, 0.5)
@@ -118,8 +119,7 @@ def advect_cubic(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0, 
 
 
 @jit(parallel=True)
-def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out, per=0,
-                       opn=0):
+def limit_to_departure(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, candidate, fallback, revert, out, per=0, opn=0):
     """Keep ``candidate`` within the extrema of the 8 samples of ``q`` around each departure point.
 
     Where it leaves that range, ``revert`` = 1 takes ``fallback`` (Selle et al. 2008's

@@ -12,11 +12,12 @@ The tricubic sampler uses the index conventions of ``interp.sample_linear``
 (fractional index clamped to [0, n - 1], stencil indices clamped into the array; along
 a periodic axis, ``per`` as there, the stencil wraps instead).
 """
+
 from __future__ import annotations
 
 import math
 
-from .jit import jit
+from steamlab.kernels.jit import jit
 
 
 @jit(inline="always")

@@ -11,11 +11,12 @@ Along a periodic axis the point is wrapped into the domain and the samples wrap 
 a cell-centred array repeats every n samples, a face array along its own axis every
 n - 1 (its last face is a copy of its first).
 """
+
 from __future__ import annotations
 
 import math
 
-from .jit import jit
+from steamlab.kernels.jit import jit
 
 
 @jit(inline="always")
@@ -110,5 +111,8 @@ def velocity_clamped(u, v, w, x, y, z, inv_h):
     fx = x * inv_h
     fy = y * inv_h
     fz = z * inv_h
-    return (trilinear_clamped(u, fx - 0.0, fy - 0.5, fz - 0.5), trilinear_clamped(v, fx - 0.5, fy - 0.0, fz - 0.5),
-            trilinear_clamped(w, fx - 0.5, fy - 0.5, fz - 0.0))
+    return (
+        trilinear_clamped(u, fx - 0.0, fy - 0.5, fz - 0.5),
+        trilinear_clamped(v, fx - 0.5, fy - 0.0, fz - 0.5),
+        trilinear_clamped(w, fx - 0.5, fy - 0.5, fz - 0.0),
+    )

@@ -11,6 +11,7 @@ but costs compile time steeply when it nests (inlining the whole velocity sample
 into the advection kernel took 28 s to compile for a 30% gain), so elsewhere LLVM
 decides.
 """
+
 from __future__ import annotations
 
 import numba

@@ -1,8 +1,8 @@
 """Numba kernels on MAC (staggered) arrays: divergence, wall faces, pressure gradient.
 
-Layout as in :mod:`steamlab.grid`: cell arrays (nz, ny, nx), ``u`` (nz, ny, nx + 1),
+Layout as in :mod:`steamlab.core.grid`: cell arrays (nz, ny, nx), ``u`` (nz, ny, nx + 1),
 ``v`` (nz, ny + 1, nx), ``w`` (nz + 1, ny, nx).  The bottom is a wall.  Kernels named
-``*_bc`` take the boundary codes ``bx, by, bt`` of :attr:`steamlab.grid.MacGrid.codes`
+``*_bc`` take the boundary codes ``bx, by, bt`` of :attr:`steamlab.core.grid.MacGrid.codes`
 (sides in x, in y, top: WALL 0, PERIODIC 1, OPEN 2); the older ones without codes
 assume side walls and an open top.
 
@@ -16,12 +16,13 @@ k-slab is reduced serially into ``partial[k]`` inside a ``prange`` over k, then 
 partials are added serially in k order (each row in a fixed order, see
 :func:`row_dot`).  ``partial`` is a preallocated float64 array of length >= nz.
 """
+
 from __future__ import annotations
 
 import numpy as np
 from numba import prange
 
-from .jit import jit
+from steamlab.kernels.jit import jit
 
 
 @jit

@@ -1,10 +1,11 @@
 """``noise=animated``: Perlin noise whose pattern drifts in time, so the surface flickers."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..registry import register
-from .perlin import Perlin
+from steamlab.core.registry import register
+from steamlab.noise.perlin import Perlin
 
 
 @dataclass
@@ -16,7 +17,8 @@ class AnimatedParams:
 
 @register("noise", "animated", AnimatedParams)
 class Animated(Perlin):
-    """n(x, y, t) as noise=perlin with the third lattice coordinate oz + speed t; the emitter re-samples it every step."""
+    """n(x, y, t) as noise=perlin with the third lattice coordinate oz + speed t; the emitter
+    re-samples it every step."""
 
     def __init__(self, params: AnimatedParams, seed: int = 0, **context) -> None:
         if params.speed == 0.0:

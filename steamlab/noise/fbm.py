@@ -1,4 +1,5 @@
 """``noise=fbm``: fractional Brownian motion, a sum of Perlin octaves, normalised to [0, 1]."""
+
 from __future__ import annotations
 
 import math
@@ -7,9 +8,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ..kernels.jit import jit
-from ..registry import register
-from .perlin import improved_noise, seed_offsets
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.noise.perlin import improved_noise, seed_offsets
 
 
 @dataclass
@@ -28,7 +29,7 @@ def _fbm_kernel(x, y, inv_scale, offsets, z, lacunarity, gain, out):
     n_oct = offsets.shape[0]
     norm = 0.0
     a = 1.0
-    for o in range(n_oct):
+    for _ in range(n_oct):
         norm += a
         a *= gain
     for j in numba.prange(nj):
@@ -45,7 +46,8 @@ def _fbm_kernel(x, y, inv_scale, offsets, z, lacunarity, gain, out):
 
 @register("noise", "fbm", FbmParams)
 class Fbm:
-    """n = clip((1 + sum_o g^o noise(l^o x / scale + o_o, ...) / sum_o g^o) / 2, 0, 1), offsets per octave from the seed."""
+    """n = clip((1 + sum_o g^o noise(l^o x / scale + o_o, ...) / sum_o g^o) / 2, 0, 1),
+    offsets per octave from the seed."""
 
     def __init__(self, params: FbmParams, seed: int = 0, **context) -> None:
         if not (math.isfinite(params.scale) and params.scale > 0.0):
@@ -53,8 +55,9 @@ class Fbm:
         if not 1 <= params.octaves <= 16:
             raise ValueError(f"noise.octaves={params.octaves!r} is not allowed: 1 to 16 octaves")
         if not (params.lacunarity > 0.0 and 0.0 < params.gain <= 1.0):
-            raise ValueError(f"noise.lacunarity must be > 0 and noise.gain in (0, 1], got "
-                             f"{params.lacunarity!r}, {params.gain!r}")
+            raise ValueError(
+                f"noise.lacunarity must be > 0 and noise.gain in (0, 1], got {params.lacunarity!r}, {params.gain!r}"
+            )
         self.params = params
         self.offsets = np.array([seed_offsets(int(seed) + 7919 * o) for o in range(params.octaves)])
         self.time_dependent = params.speed != 0.0

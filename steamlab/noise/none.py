@@ -1,9 +1,10 @@
 """No emitter noise: ``noise=none`` gives n = 0.5, the mean of n (MODEL.md decision 12)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..registry import register
+from steamlab.core.registry import register
 
 
 @dataclass

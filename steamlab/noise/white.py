@@ -1,4 +1,5 @@
 """``noise=white``: independent uniform values per block of ``scale`` x ``scale`` cells."""
+
 from __future__ import annotations
 
 import math
@@ -6,9 +7,9 @@ from dataclasses import dataclass
 
 import numba
 
-from ..kernels.jit import jit
-from ..physics.rng import uniform
-from ..registry import register
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.physics.rng import uniform
 
 
 @dataclass

@@ -19,6 +19,7 @@ All per-cell and per-droplet work is in numba kernels; every parallel loop write
 disjoint cells or droplets, and every sum is serial, so results depend only on the
 seed and the step number, not on the thread count.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,12 +28,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
 from steamlab.kernels.interp import periodic_mask, sample_velocity
 from steamlab.kernels.jit import jit
 from steamlab.physics.rng import uniform
 from steamlab.physics.saturation import law_code, saturation_density
-from steamlab.state import Droplets
 
 # A droplet left with less than this fraction of particle_mass after evaporation is
 # taken whole, so round-off never leaves near-massless droplets behind; the extra mass
@@ -151,9 +152,33 @@ def _deposit_steam(m, order, cell_start, vol, steam):
 
 
 @jit(parallel=True)
-def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q,
-                               pm, vol, seed, step, spawn_count, evap_mass, died, k0, slab_evap, slab_died,
-                               slab_spawn, solid, has_solid):
+def _phase_evaporate_and_count(
+    T,
+    qv,
+    steam,
+    m,
+    order,
+    cell_start,
+    rate,
+    S_a,
+    S_b,
+    S_s,
+    law,
+    Q,
+    pm,
+    vol,
+    seed,
+    step,
+    spawn_count,
+    evap_mass,
+    died,
+    k0,
+    slab_evap,
+    slab_died,
+    slab_spawn,
+    solid,
+    has_solid,
+):
     """Per cell: the amount C (2.8-2.9, decision 5); evaporate now, or count the spawns (decision 6).
 
     Layers k < k0 (the water surface's held values) and solid cells (``solid``, if ``has_solid``)
@@ -169,9 +194,34 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
         for j in range(ny):
             for i in range(nx):
                 c = (k * ny + j) * nx + i
-                _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q, pm, vol, seed, step,
-                            spawn_count, evap_mass, died, k0, ghost, k, j, i, c,
-                            has_solid and solid[k, j, i] != 0)
+                _phase_cell(
+                    T,
+                    qv,
+                    steam,
+                    m,
+                    order,
+                    cell_start,
+                    rate,
+                    S_a,
+                    S_b,
+                    S_s,
+                    law,
+                    Q,
+                    pm,
+                    vol,
+                    seed,
+                    step,
+                    spawn_count,
+                    evap_mass,
+                    died,
+                    k0,
+                    ghost,
+                    k,
+                    j,
+                    i,
+                    c,
+                    has_solid and solid[k, j, i] != 0,
+                )
                 se += evap_mass[c]
                 sd += died[c]
                 ss += spawn_count[c]
@@ -181,8 +231,34 @@ def _phase_evaporate_and_count(T, qv, steam, m, order, cell_start, rate, S_a, S_
 
 
 @jit(inline="always")  # inlined into the prange body (noalias)
-def _phase_cell(T, qv, steam, m, order, cell_start, rate, S_a, S_b, S_s, law, Q, pm, vol, seed, step, spawn_count,
-                evap_mass, died, k0, ghost, k, j, i, c, in_solid):
+def _phase_cell(
+    T,
+    qv,
+    steam,
+    m,
+    order,
+    cell_start,
+    rate,
+    S_a,
+    S_b,
+    S_s,
+    law,
+    Q,
+    pm,
+    vol,
+    seed,
+    step,
+    spawn_count,
+    evap_mass,
+    died,
+    k0,
+    ghost,
+    k,
+    j,
+    i,
+    c,
+    in_solid,
+):
     """Cell (k, j, i) (flat index c) of :func:`_phase_evaporate_and_count`."""
     spawn_count[c] = 0
     evap_mass[c] = 0.0
@@ -266,8 +342,25 @@ def _allocate_slabs(spawn_count, nz, per_slab, slab_start, free, spawn_start, gr
 
 
 @jit
-def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count, spawn_start, granted,
-                                slab_evap, slab_died, slab_spawn, slab_start, nz):
+def _phase_compact_and_allocate(
+    x,
+    y,
+    z,
+    vx,
+    vy,
+    vz,
+    m,
+    n,
+    capacity,
+    spawn_count,
+    spawn_start,
+    granted,
+    slab_evap,
+    slab_died,
+    slab_spawn,
+    slab_start,
+    nz,
+):
     """Sum the evaporation (over the slab sums, in slab order), delete massless droplets (serial,
     stable), give each cell its slots.
 
@@ -301,8 +394,9 @@ def _phase_compact_and_allocate(x, y, z, vx, vy, vz, m, n, capacity, spawn_count
 
 
 @jit(parallel=True)
-def _phase_spawn(T, qv, steam, u, v, w, x, y, z, vx, vy, vz, m, n0, spawn_start, granted,
-                 Q, pm, h, vol, seed, step, per):
+def _phase_spawn(
+    T, qv, steam, u, v, w, x, y, z, vx, vy, vz, m, n0, spawn_start, granted, Q, pm, h, vol, seed, step, per
+):
     """Write each cell's new droplets into its slot range; update qv, T and steam with their mass."""
     nz, ny, nx = T.shape
     inv_h = 1.0 / h
@@ -450,7 +544,8 @@ def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, 
 
 @jit
 def _compact_leavers(x, y, z, vx, vy, vz, m, n, fate):
-    """Serial stable compaction of the droplets with fate 0; returns (n_alive, top_mass, top_count, water_mass, water_count)."""
+    """Serial stable compaction of the droplets with fate 0; returns
+    (n_alive, top_mass, top_count, water_mass, water_count)."""
     w = 0
     top_mass = 0.0
     water_mass = 0.0
@@ -491,19 +586,37 @@ class DropletPhysics:
     (the stepper passes 1).  All work arrays are allocated here.
     """
 
-    def __init__(self, grid: MacGrid, droplets: Droplets, alpha: float, S_a: float, S_b: float,
-                 S_s: float, Q: float, particle_mass: float, seed: int, surface_layers: int = 0,
-                 saturation: str = "thesis", solids=None):
+    def __init__(
+        self,
+        grid: MacGrid,
+        droplets: Droplets,
+        alpha: float,
+        S_a: float,
+        S_b: float,
+        S_s: float,
+        Q: float,
+        particle_mass: float,
+        seed: int,
+        surface_layers: int = 0,
+        saturation: str = "thesis",
+        solids=None,
+    ):
         fin = math.isfinite
         _check(fin(alpha) and alpha >= 0, "scene.alpha", f"condensation rate must be finite and >= 0, got {alpha!r}")
         _check(fin(S_a) and S_a >= 0, "scene.S_a", f"saturation scale must be finite and >= 0, got {S_a!r}")
         _check(fin(S_b) and S_b >= 0, "scene.S_b", f"saturation exponent must be finite and >= 0, got {S_b!r}")
         _check(fin(S_s), "scene.S_s", f"saturation temperature offset must be finite, got {S_s!r}")
         _check(fin(Q) and Q >= 0, "scene.Q", f"latent heat must be finite and >= 0, got {Q!r}")
-        _check(fin(particle_mass) and particle_mass > 0, "scene.particle_mass",
-               f"droplet mass must be finite and > 0, got {particle_mass!r}")
-        _check(isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2 ** 63, "seed",
-               f"must be an integer in [0, 2**63), got {seed!r}")
+        _check(
+            fin(particle_mass) and particle_mass > 0,
+            "scene.particle_mass",
+            f"droplet mass must be finite and > 0, got {particle_mass!r}",
+        )
+        _check(
+            isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**63,
+            "seed",
+            f"must be an integer in [0, 2**63), got {seed!r}",
+        )
         self.grid = grid
         self.droplets = droplets
         self.alpha = float(alpha)
@@ -543,13 +656,36 @@ class DropletPhysics:
         g, d = self.grid, self.droplets
         if steam.shape != g.shape:
             raise ValueError(f"deposit: steam has shape {steam.shape}, the grid needs {g.shape}")
-        _sort_by_cell(d.x, d.y, d.z, d.n, 1.0 / g.h, g.nx, g.ny, g.nz,
-                      self.cell_of, self.cell_count, self.cell_start, self.order, self.slab_total, self.slab_start)
+        _sort_by_cell(
+            d.x,
+            d.y,
+            d.z,
+            d.n,
+            1.0 / g.h,
+            g.nx,
+            g.ny,
+            g.nz,
+            self.cell_of,
+            self.cell_count,
+            self.cell_start,
+            self.order,
+            self.slab_total,
+            self.slab_start,
+        )
         _deposit_steam(d.m, self.order, self.cell_start, g.cell_volume, steam)
         self._sorted_n = d.n
 
-    def phase_change(self, T: np.ndarray, qv: np.ndarray, steam: np.ndarray, u: np.ndarray,
-                     v: np.ndarray, w: np.ndarray, dt: float, step: int) -> PhaseStats:
+    def phase_change(
+        self,
+        T: np.ndarray,
+        qv: np.ndarray,
+        steam: np.ndarray,
+        u: np.ndarray,
+        v: np.ndarray,
+        w: np.ndarray,
+        dt: float,
+        step: int,
+    ) -> PhaseStats:
         """Stage 2: condense or evaporate per cell, in place on T, qv, steam and the droplets.
 
         ``steam`` must be the one filled by :meth:`deposit` for the current droplets;
@@ -560,28 +696,100 @@ class DropletPhysics:
             raise RuntimeError("DropletPhysics.phase_change needs deposit(steam) first, on the current droplets")
         if not (math.isfinite(dt) and dt >= 0):
             raise ValueError(f"run.dt must be finite and >= 0, got {dt!r}")
-        for name, arr, shp in (("T", T, g.shape), ("qv", qv, g.shape), ("steam", steam, g.shape),
-                               ("u", u, g.shape_u), ("v", v, g.shape_v), ("w", w, g.shape_w)):
+        for name, arr, shp in (
+            ("T", T, g.shape),
+            ("qv", qv, g.shape),
+            ("steam", steam, g.shape),
+            ("u", u, g.shape_u),
+            ("v", v, g.shape_v),
+            ("w", w, g.shape_w),
+        ):
             if arr.shape != shp:
                 raise ValueError(f"phase_change: {name} has shape {arr.shape}, the grid needs {shp}")
         self._sorted_n = -1
         rate = min(1.0, self.alpha * dt)
         vol = g.cell_volume
         pm = self.particle_mass
-        _phase_evaporate_and_count(T, qv, steam, d.m, self.order, self.cell_start, rate,
-                                   self.S_a, self.S_b, self.S_s, self.law, self.Q, pm, vol, self.seed, int(step),
-                                   self.spawn_count, self.evap_mass, self.died, self.surface_layers,
-                                   self.slab_evap, self.slab_died, self.slab_spawn, self.solid, self.has_solid)
+        _phase_evaporate_and_count(
+            T,
+            qv,
+            steam,
+            d.m,
+            self.order,
+            self.cell_start,
+            rate,
+            self.S_a,
+            self.S_b,
+            self.S_s,
+            self.law,
+            self.Q,
+            pm,
+            vol,
+            self.seed,
+            int(step),
+            self.spawn_count,
+            self.evap_mass,
+            self.died,
+            self.surface_layers,
+            self.slab_evap,
+            self.slab_died,
+            self.slab_spawn,
+            self.solid,
+            self.has_solid,
+        )
         n0, n_spawn, n_capped, evaporated, n_died = _phase_compact_and_allocate(
-            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, d.capacity, self.spawn_count, self.spawn_start,
-            self.granted, self.slab_evap, self.slab_died, self.slab_spawn, self.slab_start, g.nz)
+            d.x,
+            d.y,
+            d.z,
+            d.vx,
+            d.vy,
+            d.vz,
+            d.m,
+            d.n,
+            d.capacity,
+            self.spawn_count,
+            self.spawn_start,
+            self.granted,
+            self.slab_evap,
+            self.slab_died,
+            self.slab_spawn,
+            self.slab_start,
+            g.nz,
+        )
         if n_spawn > 0:
-            _phase_spawn(T, qv, steam, u, v, w, d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, n0,
-                         self.spawn_start, self.granted, self.Q, pm, g.h, vol, self.seed, int(step),
-                         periodic_mask(g.codes))
+            _phase_spawn(
+                T,
+                qv,
+                steam,
+                u,
+                v,
+                w,
+                d.x,
+                d.y,
+                d.z,
+                d.vx,
+                d.vy,
+                d.vz,
+                d.m,
+                n0,
+                self.spawn_start,
+                self.granted,
+                self.Q,
+                pm,
+                g.h,
+                vol,
+                self.seed,
+                int(step),
+                periodic_mask(g.codes),
+            )
         d.n = int(n0 + n_spawn)
-        return PhaseStats(condensed_mass=n_spawn * pm, evaporated_mass=float(evaporated),
-                          spawned=int(n_spawn), removed=int(n_died), capped_mass=n_capped * pm)
+        return PhaseStats(
+            condensed_mass=n_spawn * pm,
+            evaporated_mass=float(evaporated),
+            spawned=int(n_spawn),
+            removed=int(n_died),
+            capped_mass=n_capped * pm,
+        )
 
     def move(self, dt: float) -> MotionStats:
         """Stage 6: position += velocity dt; remove droplets leaving through an open top or side
@@ -595,12 +803,18 @@ class DropletPhysics:
         Lx, Ly, Lz = g.extent
         bs, _by, bt = g.codes
         if self.has_solid:
-            _advance_solid(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate,
-                           self.solid, g.h)
+            _advance_solid(
+                d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate, self.solid, g.h
+            )
         else:
             _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate)
         n, top_mass, top_count, water_mass, water_count = _compact_leavers(
-            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, self.fate)
+            d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, self.fate
+        )
         d.n = int(n)
-        return MotionStats(top_mass=float(top_mass), top_count=int(top_count),
-                           water_mass=float(water_mass), water_count=int(water_count))
+        return MotionStats(
+            top_mass=float(top_mass),
+            top_count=int(top_count),
+            water_mass=float(water_mass),
+            water_count=int(water_count),
+        )

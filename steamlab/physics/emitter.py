@@ -8,12 +8,13 @@ water the surface emitted that step (negative if the layer had gained vapour).  
 obstacles the surface is only the bottom cells of ``water`` (steamlab.physics.solids: a
 cup's tea, a pool); the rest of the bottom layer is air over a dry floor.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from ..grid import MacGrid
-from ..kernels.jit import jit
+from steamlab.core.grid import MacGrid
+from steamlab.kernels.jit import jit
 
 
 @jit
@@ -34,11 +35,21 @@ class Emitter:
     """Fixed bottom values from the noise plugin, sampled at the cell centres in cell units;
     ``apply`` returns the vapour mass emitted."""
 
-    def __init__(self, grid: MacGrid, noise, T_base: float, T_amp: float, qv_base: float, qv_amp: float,
-                 water: np.ndarray | None = None):
+    def __init__(
+        self,
+        grid: MacGrid,
+        noise,
+        T_base: float,
+        T_amp: float,
+        qv_base: float,
+        qv_amp: float,
+        water: np.ndarray | None = None,
+    ):
         if qv_base < 0 or qv_base + min(qv_amp, 0.0) < 0:
-            raise ValueError(f"scene.qv_bottom + scene.qv_bottom_noise * n must stay >= 0 for n in [0, 1], "
-                             f"got qv_bottom={qv_base}, qv_bottom_noise={qv_amp}")
+            raise ValueError(
+                f"scene.qv_bottom + scene.qv_bottom_noise * n must stay >= 0 for n in [0, 1], "
+                f"got qv_bottom={qv_base}, qv_bottom_noise={qv_amp}"
+            )
         self.grid = grid
         self.noise = noise
         self.base = (float(T_base), float(qv_base))

@@ -18,13 +18,14 @@ does not pay for it.  Across periodic sides (``px``, ``py`` flags) the differenc
 the face averages wrap, and the seam face (first = last) gets its force; wall and open
 boundary faces are left to the projection.
 """
+
 from __future__ import annotations
 
 import numpy as np
 from numba import prange
 
-from ..grid import MacGrid
-from ..kernels.jit import jit
+from steamlab.core.grid import MacGrid
+from steamlab.kernels.jit import jit
 
 
 @jit(parallel=True)

@@ -5,6 +5,7 @@ bijective 64-bit mixer with full avalanche, so draws need no state, are the same
 any thread count or visiting order, and can be recomputed for checking.  Arguments
 are non-negative integers below 2**63.
 """
+
 from __future__ import annotations
 
 import numpy as np

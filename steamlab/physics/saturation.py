@@ -17,6 +17,7 @@ Two laws, chosen by ``scene.saturation``:
   low at 100 C; with B the law is within 0.15% of IAPWS-95 from 0 to 100 C.
   S_a, S_b and S_s are not used.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,7 +25,6 @@ import math
 import numpy as np
 
 from steamlab.kernels.jit import jit
-
 
 LAWS = ("thesis", "buck")
 R_V = 461.52  # specific gas constant of water vapour, J/(kg K) (IAPWS)

@@ -18,14 +18,15 @@ cell; a wall face never is.  Solids are at rest, so the pressure projection sets
 face that is not open to zero normal velocity; then a flux-form scheme moves nothing
 through a solid's walls, and the solid cells keep their initial values exactly.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..grid import OPEN, PERIODIC, MacGrid
-from ..kernels.jit import jit
+from steamlab.core.grid import OPEN, PERIODIC, MacGrid
+from steamlab.kernels.jit import jit
 
 SHAPES = ("box", "cylinder")
 
@@ -56,8 +57,10 @@ def inside(shape, key: str, grid: MacGrid, x, y, z) -> np.ndarray:
         z0, z1 = _vec(shape, key, "z", 2) * Lz
         r, r_in = float(shape.get("radius", 0.0)) * Lx, float(shape.get("inner", 0.0)) * Lx
         if not (r > 0 and 0 <= r_in < r and z1 > z0):
-            raise SolidsError(f"{key}: a cylinder needs radius > inner >= 0 and z[1] > z[0], got radius="
-                              f"{shape.get('radius')}, inner={shape.get('inner')}, z={list(shape.get('z', []))}")
+            raise SolidsError(
+                f"{key}: a cylinder needs radius > inner >= 0 and z[1] > z[0], got radius="
+                f"{shape.get('radius')}, inner={shape.get('inner')}, z={list(shape.get('z', []))}"
+            )
         d2 = (x - cx) ** 2 + (y - cy) ** 2
         return (d2 <= r * r) & (d2 >= r_in * r_in) & (z >= z0) & (z <= z1)
     raise SolidsError(f"{key}.shape={kind!r} is not allowed: one of {', '.join(SHAPES)}")
@@ -136,7 +139,7 @@ class Solids:
     water: np.ndarray  # (ny, nx): 1 where the bottom cell is water surface
 
     @classmethod
-    def from_mask(cls, grid: MacGrid, cell: np.ndarray, water: np.ndarray | None = None) -> "Solids":
+    def from_mask(cls, grid: MacGrid, cell: np.ndarray, water: np.ndarray | None = None) -> Solids:
         cell = np.ascontiguousarray(cell, dtype=np.uint8)
         if cell.shape != grid.shape:
             raise SolidsError(f"solid mask has shape {cell.shape}, the grid needs {grid.shape}")
@@ -156,8 +159,10 @@ class Solids:
         floor(x * (1 / h)), so that both agree on a point within an ulp of a face)."""
         g = self.grid
         inv_h = 1.0 / g.h
-        idx = [np.clip(np.floor(np.asarray(c) * inv_h).astype(np.int64), 0, n - 1)
-               for c, n in ((z, g.nz), (y, g.ny), (x, g.nx))]
+        idx = [
+            np.clip(np.floor(np.asarray(c) * inv_h).astype(np.int64), 0, n - 1)
+            for c, n in ((z, g.nz), (y, g.ny), (x, g.nx))
+        ]
         return self.cell[idx[0], idx[1], idx[2]] == 1
 
 
@@ -184,8 +189,10 @@ def build_solids(scene, grid: MacGrid) -> Solids | None:
         key = f"scene.solids[{n}]"
         mine = inside(shape, key, grid, x, y, z)
         if not mine.any():
-            raise SolidsError(f"{key} ({shape.get('shape')}) covers no cell centre at grid.shape="
-                              f"{[grid.nx, grid.ny, grid.nz]}; make it at least one cell thick")
+            raise SolidsError(
+                f"{key} ({shape.get('shape')}) covers no cell centre at grid.shape="
+                f"{[grid.nx, grid.ny, grid.nz]}; make it at least one cell thick"
+            )
         cell |= mine.astype(np.uint8)
     water = None
     if water_shape is not None:

@@ -19,6 +19,7 @@ scene file can write, for example, ``C_D: ${steamlab.stokes_rate:5e-6}``:
   droplets of radius r: 3 Q_ext / (4 r rho_w), with Q_ext = 2 (r much larger than the
   wavelength of light: the extinction paradox).
 """
+
 from __future__ import annotations
 
 G = 9.81  # gravity, m/s^2
@@ -52,7 +53,7 @@ def stokes_terminal_speed(radius: float) -> float:
 
 def saturation(T: float) -> float:
     """Saturation vapour density (kg/m^3) at T kelvin (Buck's law with the virial correction)."""
-    from .saturation import buck_density
+    from steamlab.physics.saturation import buck_density
 
     return float(buck_density(float(T)))
 
@@ -77,8 +78,14 @@ def mie_extinction(radius: float) -> float:
     return 3.0 * 2.0 / (4.0 * r * RHO_WATER)
 
 
-RESOLVERS = {"steamlab.mie_extinction": mie_extinction, "steamlab.stokes_rate": stokes_rate, "steamlab.droplet_gravity": droplet_gravity,
-             "steamlab.saturation": saturation, "steamlab.humid": humid, "steamlab.latent_heat": latent_heat}
+RESOLVERS = {
+    "steamlab.mie_extinction": mie_extinction,
+    "steamlab.stokes_rate": stokes_rate,
+    "steamlab.droplet_gravity": droplet_gravity,
+    "steamlab.saturation": saturation,
+    "steamlab.humid": humid,
+    "steamlab.latent_heat": latent_heat,
+}
 
 
 def register_resolvers() -> None:

@@ -15,9 +15,10 @@ algorithm; the one singular mode of a closed box (the constant) is solved by rec
 from the floor and given zero mean.  The solve is exact up to round-off (no iterations,
 no tolerance); its cost is O(N (nx + ny)) with the transforms done as dense matrix
 products by numpy's BLAS (about 10 times plain loops at 128^3), the matrices allocated
-once per grid.  It applies to every box of steamlab.grid;
+once per grid.  It applies to every box of steamlab.core.grid;
 grids with obstacles or other boundary kinds would be refused.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,13 +28,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..grid import MacGrid
-from ..kernels.jit import jit
-from ..grid import OPEN, PERIODIC, WALL
-from ..kernels.mac import enforce_boundaries, norm2, scaled_divergence, subtract_gradient_bc, subtract_mean
-from ..registry import register
-from ..types import SolveStats
-from .iccg import matvec_dot
+from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import enforce_boundaries, norm2, scaled_divergence, subtract_gradient_bc, subtract_mean
+from steamlab.pressure.iccg import matvec_dot
 
 
 @dataclass
@@ -167,8 +167,10 @@ class FftSolver:
 
     def _setup(self, grid: MacGrid) -> None:
         if grid.sides not in self.SIDES or grid.top not in self.TOPS:
-            raise ValueError(f"pressure=fft has no transform for grid.sides={grid.sides!r}, grid.top={grid.top!r}; "
-                             f"it handles sides {', '.join(self.SIDES)} and tops {', '.join(self.TOPS)}")
+            raise ValueError(
+                f"pressure=fft has no transform for grid.sides={grid.sides!r}, grid.top={grid.top!r}; "
+                f"it handles sides {', '.join(self.SIDES)} and tops {', '.join(self.TOPS)}"
+            )
         self.grid = grid
         bx, by, bt = grid.codes
         self.cx, self.lam_x = axis_transform(grid.nx, bx)

@@ -22,6 +22,7 @@ Across periodic sides the factor leaves out the wrap-around couplings (M is stil
 CG converges to A's solution, a little more slowly).  In a closed box (no open side or
 top) A is singular: b is projected onto zero mean and p is returned with zero mean.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,12 +32,21 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (cg_direction, cg_update, enforce_boundaries, laplacian_row_bc, row_dot,
-                                  scaled_divergence, subtract_gradient_bc, subtract_mean, sum_partials)
-from steamlab.registry import register
-from steamlab.types import SolveStats
+from steamlab.kernels.mac import (
+    cg_direction,
+    cg_update,
+    enforce_boundaries,
+    laplacian_row_bc,
+    row_dot,
+    scaled_divergence,
+    subtract_gradient_bc,
+    subtract_mean,
+    sum_partials,
+)
 
 _MAX_RESTARTS = 4
 
@@ -385,8 +395,21 @@ class _Workspace:
                 x[...] = 0.0
                 it, res = 0, 0.0
         if not (self.grid.closed and bb == 0.0):
-            it, res = pcg(self.b, bb, x, self.r, self.z, self.s, self.q, self.inv_e, self.partial,
-                          float(tol), int(max_iter), bool(warm), *self.codes)
+            it, res = pcg(
+                self.b,
+                bb,
+                x,
+                self.r,
+                self.z,
+                self.s,
+                self.q,
+                self.inv_e,
+                self.partial,
+                float(tol),
+                int(max_iter),
+                bool(warm),
+                *self.codes,
+            )
         if self.grid.closed:
             subtract_mean(x, self.partial)
         if x is not p:
@@ -413,8 +436,9 @@ def check_projection(grid: MacGrid, u, v, w, dt: float, rho: float, p) -> None:
             raise ValueError(f"pressure projection: {what} has shape {a.shape}, the grid needs {want}")
 
 
-def solve_poisson(grid: MacGrid, b: np.ndarray, p: np.ndarray, tol: float = 1e-10,
-                  max_iter: int = 10000, warm_start: bool = True) -> SolveStats:
+def solve_poisson(
+    grid: MacGrid, b: np.ndarray, p: np.ndarray, tol: float = 1e-10, max_iter: int = 10000, warm_start: bool = True
+) -> SolveStats:
     """Solve A p = b in place (A as in the module docstring, dimensionless; b and p cell arrays).
 
     ``p`` is the initial guess when ``warm_start``.  Allocates a workspace on every call,

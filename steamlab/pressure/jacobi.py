@@ -38,6 +38,7 @@ This module also holds what the matrix-free solvers (``jacobi``, ``sor``, ``mgpc
 :class:`MatrixFreeProjection` (the input checks, right-hand side, closed-box handling and
 velocity update) and the neighbour-sum and residual kernels.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,13 +48,22 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..grid import MacGrid
-from ..kernels.jit import jit
-from ..kernels.mac import (dot, enforce_boundaries, laplacian_diagonal_bc, laplacian_row_bc, row_dot,
-                           scaled_divergence, subtract_gradient_bc, subtract_mean, sum_partials)
-from ..registry import register
-from ..types import SolveStats
-from .iccg import _check_solver_params, check_projection
+from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import (
+    dot,
+    enforce_boundaries,
+    laplacian_diagonal_bc,
+    laplacian_row_bc,
+    row_dot,
+    scaled_divergence,
+    subtract_gradient_bc,
+    subtract_mean,
+    sum_partials,
+)
+from steamlab.pressure.iccg import _check_solver_params, check_projection
 
 SIDES = ("wall", "periodic", "open")
 TOPS = ("open", "wall")
@@ -358,7 +368,7 @@ def check_common(params) -> None:
 class MatrixFreeProjection:
     """The projection around a matrix-free solve of A p = b; subclasses make the workspace.
 
-    Handles every boundary kind of :class:`steamlab.grid.MacGrid`.  For a closed box (no
+    Handles every boundary kind of :class:`steamlab.core.grid.MacGrid`.  For a closed box (no
     open side, a wall top) A is singular with the constants as null space: b is projected
     onto mean zero (it has mean zero up to round-off anyway, since the net outflow of a
     closed box is zero) and the pressure is given mean zero.
@@ -437,9 +447,21 @@ class _JacobiWorkspace(Workspace):
 
     def _solve(self, x, bb, params):
         bx, by, bt = self.codes
-        return jacobi_solve(self.b, bb, x, self.y, float(params.omega), bx, by, bt,
-                            self.partial, float(params.tol), int(params.max_iter), int(params.check_every),
-                            bool(params.warm_start))
+        return jacobi_solve(
+            self.b,
+            bb,
+            x,
+            self.y,
+            float(params.omega),
+            bx,
+            by,
+            bt,
+            self.partial,
+            float(params.tol),
+            int(params.max_iter),
+            int(params.check_every),
+            bool(params.warm_start),
+        )
 
 
 @register("pressure", "jacobi", JacobiParams)

@@ -19,6 +19,7 @@ defined up to a constant per such region: b is projected onto zero mean over eac
 (over the whole closed box when the solids do not split it), and so is p.  Without solids it
 is the same projection as ``iccg`` (a test checks they agree), only slower.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,15 +29,21 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from steamlab.grid import PERIODIC, MacGrid
+from steamlab.core.grid import PERIODIC, MacGrid
+from steamlab.core.protocols import SolveStats
+from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (cg_direction, cg_update, dot, enforce_boundaries, scaled_divergence,
-                                  subtract_gradient_bc, sum_partials)
+from steamlab.kernels.mac import (
+    cg_direction,
+    cg_update,
+    dot,
+    enforce_boundaries,
+    scaled_divergence,
+    subtract_gradient_bc,
+    sum_partials,
+)
 from steamlab.physics.solids import Solids, mask_faces
-from steamlab.registry import register
-from steamlab.types import SolveStats
-
-from .iccg import _check_solver_params, check_projection
+from steamlab.pressure.iccg import _check_solver_params, check_projection
 
 
 @jit(inline="always")
@@ -312,11 +319,12 @@ class MaskedIccg:
     TOPS = ("open", "wall")
     SOLIDS = True
 
-    def __init__(self, params: MaskedIccgParams, grid: MacGrid | None = None, solids: Solids | None = None,
-                 **context):
+    def __init__(self, params: MaskedIccgParams, grid: MacGrid | None = None, solids: Solids | None = None, **context):
         _check_solver_params(params.tol, params.max_iter)
         if not 0.0 <= params.tau <= 1.0:
-            raise ValueError(f"pressure.tau={params.tau!r} is not allowed: the MIC(0) modification in [0, 1] (0: IC(0))")
+            raise ValueError(
+                f"pressure.tau={params.tau!r} is not allowed: the MIC(0) modification in [0, 1] (0: IC(0))"
+            )
         self.params = params
         self.grid = None
         self.solids = solids
@@ -324,8 +332,11 @@ class MaskedIccg:
             self._setup(grid)
 
     def _setup(self, grid: MacGrid) -> None:
-        sol = self.solids if self.solids is not None and self.solids.grid == grid else \
-            Solids.from_mask(grid, np.zeros(grid.shape, np.uint8))
+        sol = (
+            self.solids
+            if self.solids is not None and self.solids.grid == grid
+            else Solids.from_mask(grid, np.zeros(grid.shape, np.uint8))
+        )
         self.grid, self._sol = grid, sol
         self.diag = np.zeros(grid.shape)
         diagonal(sol.fu, sol.fv, sol.fw, sol.cell, grid.codes[0], grid.codes[1], self.diag)
@@ -335,8 +346,9 @@ class MaskedIccg:
         self.x = np.zeros(grid.shape)
         self.partial = np.zeros(grid.nz)
         self.region = np.zeros(grid.shape, np.int64)
-        self.n_regions = closed_regions(sol.cell, sol.fu, sol.fv, sol.fw, grid.codes[0], grid.codes[1],
-                                        self.region, np.zeros(grid.ncells, np.int64))
+        self.n_regions = closed_regions(
+            sol.cell, sol.fu, sol.fv, sol.fw, grid.codes[0], grid.codes[1], self.region, np.zeros(grid.ncells, np.int64)
+        )
         self.region_total, self.region_count = np.zeros(self.n_regions), np.zeros(self.n_regions, np.int64)
 
     def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
@@ -362,9 +374,26 @@ class MaskedIccg:
             return SolveStats(0, math.nan, False, time.perf_counter() - t0)
         pr = self.params
         self.x[...] = p
-        it, res = pcg(self.b, bb, self.x, self.r, self.z, self.s, self.q, sol.fu, sol.fv, sol.fw, self.diag,
-                      self.inv_e, grid.codes[0], grid.codes[1], self.partial, float(pr.tol), int(pr.max_iter),
-                      bool(pr.warm_start))
+        it, res = pcg(
+            self.b,
+            bb,
+            self.x,
+            self.r,
+            self.z,
+            self.s,
+            self.q,
+            sol.fu,
+            sol.fv,
+            sol.fw,
+            self.diag,
+            self.inv_e,
+            grid.codes[0],
+            grid.codes[1],
+            self.partial,
+            float(pr.tol),
+            int(pr.max_iter),
+            bool(pr.warm_start),
+        )
         if self.n_regions:
             _region_mean(self.x, self.region, self.region_total, self.region_count)
         p[...] = self.x

@@ -41,6 +41,7 @@ is one numba function; every kernel is parallel over k-slabs with deterministic
 reductions (levels of at most ``SERIAL_CELLS`` cells run the same slab code serially, see
 :mod:`steamlab.pressure.jacobi`), and the results are bit-identical for any thread count.
 """
+
 from __future__ import annotations
 
 import math
@@ -49,12 +50,20 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..grid import PERIODIC, WALL, MacGrid
-from ..kernels.jit import jit
-from ..kernels.mac import cg_direction, cg_update, dot, laplacian_apply_bc, laplacian_diagonal_bc, subtract_mean
-from ..registry import register
-from .jacobi import SERIAL_CELLS, MatrixFreeProjection, Workspace, check_int, copy_into, fill, residual_bc
-from .sor import axis_matrix, sweep_backward, sweep_forward
+from steamlab.core.grid import PERIODIC, WALL, MacGrid
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import cg_direction, cg_update, dot, laplacian_apply_bc, laplacian_diagonal_bc, subtract_mean
+from steamlab.pressure.jacobi import (
+    SERIAL_CELLS,
+    MatrixFreeProjection,
+    Workspace,
+    check_int,
+    copy_into,
+    fill,
+    residual_bc,
+)
+from steamlab.pressure.sor import axis_matrix, sweep_backward, sweep_forward
 
 DENSE_MAX = 512  # coarsest levels up to this many cells are solved by a dense inverse
 _MIN_COARSE = 2  # no level has an axis shorter than this (unless the grid has)
@@ -230,12 +239,12 @@ def level(buf, offs, dims, lv):
     n0 = dims[lv, 0]
     n1 = dims[lv, 1]
     n2 = dims[lv, 2]
-    return buf[offs[lv]:offs[lv] + n0 * n1 * n2].reshape((n0, n1, n2))
+    return buf[offs[lv] : offs[lv] + n0 * n1 * n2].reshape((n0, n1, n2))
 
 
 @jit
 def scratch(buf, n0, n1, n2):
-    return buf[:n0 * n1 * n2].reshape((n0, n1, n2))
+    return buf[: n0 * n1 * n2].reshape((n0, n1, n2))
 
 
 @jit
@@ -254,8 +263,9 @@ def vcycle(xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs
         nz, ny, nx = x.shape
         nyc = dims[lv + 1, 1]
         nxc = dims[lv + 1, 2]
-        restrict(r, level(bs, offs, dims, lv + 1), scratch(t1s, nz, ny, nxc), scratch(t2s, nz, nyc, nxc),
-                 0.5, bx, by, bt)
+        restrict(
+            r, level(bs, offs, dims, lv + 1), scratch(t1s, nz, ny, nxc), scratch(t2s, nz, nyc, nxc), 0.5, bx, by, bt
+        )
     lv = nlev - 1
     x = level(xs, offs, dims, lv)
     b = level(bs, offs, dims, lv)
@@ -276,15 +286,15 @@ def vcycle(xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs
         nz, ny, nx = x.shape
         nyc = dims[lv + 1, 1]
         nxc = dims[lv + 1, 2]
-        prolong_add(level(xs, offs, dims, lv + 1), x, scratch(t1s, nz, ny, nxc), scratch(t2s, nz, nyc, nxc),
-                    bx, by, bt)
+        prolong_add(level(xs, offs, dims, lv + 1), x, scratch(t1s, nz, ny, nxc), scratch(t2s, nz, nyc, nxc), bx, by, bt)
         for _ in range(nu):
             sweep_backward(x, b, d, inv_d, 1.0, bx, by, bt)
 
 
 @jit
-def precondition(r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt,
-                 closed, partial):
+def precondition(
+    r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed, partial
+):
     """``z = M^-1 r`` (r and z are level 0 of bs and xs); returns r . z."""
     vcycle(xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, partial)
     if closed:
@@ -293,8 +303,37 @@ def precondition(r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, de
 
 
 @jit
-def mgpcg_solve(b, bb, x, r, z, s, q, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs,
-                bx, by, bt, closed, partial, tol, max_iter, warm):
+def mgpcg_solve(
+    b,
+    bb,
+    x,
+    r,
+    z,
+    s,
+    q,
+    xs,
+    bs,
+    rs,
+    ds,
+    ids,
+    t1s,
+    t2s,
+    offs,
+    dims,
+    nlev,
+    minv,
+    dense,
+    nu,
+    ncs,
+    bx,
+    by,
+    bt,
+    closed,
+    partial,
+    tol,
+    max_iter,
+    warm,
+):
     """Solve A x = b in place by V-cycle-preconditioned CG; returns (iterations, ||b - A x|| / ||b||).
 
     ``r`` and ``z`` must be the level-0 views of ``bs`` and ``xs``.  Stops when the true
@@ -313,8 +352,9 @@ def mgpcg_solve(b, bb, x, r, z, s, q, xs, bs, rs, ds, ids, t1s, t2s, offs, dims,
     restarts = 0
     while rr > target and it < max_iter and restarts <= _MAX_RESTARTS:
         restarts += 1
-        rz = precondition(r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs,
-                          bx, by, bt, closed, partial)
+        rz = precondition(
+            r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed, partial
+        )
         copy_into(z, s)
         while it < max_iter:
             sq = laplacian_apply_bc(s, q, bx, by, bt, partial)
@@ -325,8 +365,9 @@ def mgpcg_solve(b, bb, x, r, z, s, q, xs, bs, rs, ds, ids, t1s, t2s, offs, dims,
             it += 1
             if not (rr > target):
                 break
-            rz_new = precondition(r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs,
-                                  bx, by, bt, closed, partial)
+            rz_new = precondition(
+                r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed, partial
+            )
             cg_direction(s, z, rz_new / rz)
             rz = rz_new
         rr = residual_bc(b, x, r, bx, by, bt, partial)
@@ -351,8 +392,11 @@ def dense_matrix(grid_axes_) -> np.ndarray:
     the three 1D parts (``grid_axes_`` = ((n, lo, hi) for z, y, x))."""
     (nz, lz, hz), (ny, ly, hy), (nx, lx, hx) = grid_axes_
     ez, ey, ex = np.eye(nz), np.eye(ny), np.eye(nx)
-    return (np.kron(axis_matrix(nz, lz, hz), np.kron(ey, ex)) + np.kron(ez, np.kron(axis_matrix(ny, ly, hy), ex))
-            + np.kron(ez, np.kron(ey, axis_matrix(nx, lx, hx))))
+    return (
+        np.kron(axis_matrix(nz, lz, hz), np.kron(ey, ex))
+        + np.kron(ez, np.kron(axis_matrix(ny, ly, hy), ex))
+        + np.kron(ez, np.kron(ey, axis_matrix(nx, lx, hx)))
+    )
 
 
 class _MgWorkspace(Workspace):
@@ -390,24 +434,71 @@ class _MgWorkspace(Workspace):
             self.minv = np.zeros((1, 1))
 
     def _view(self, buf, lv):
-        return buf[self.offs[lv]:self.offs[lv + 1]].reshape(self.shapes[lv])
+        return buf[self.offs[lv] : self.offs[lv + 1]].reshape(self.shapes[lv])
 
     def apply_preconditioner(self, r, z, params) -> float:
         """z = M^-1 r (copies through level 0's buffers; for tests); returns r . z."""
         self.r[...] = r
         bx, by, bt = self.codes
-        rz = precondition(self.r, self.z, self.xs, self.bs, self.rs, self.ds, self.ids, self.t1s, self.t2s,
-                          self.offs, self.dims, self.nlev, self.minv, self.dense, int(params.smoothing),
-                          int(params.coarse_sweeps), bx, by, bt, self.closed, self.partial)
+        rz = precondition(
+            self.r,
+            self.z,
+            self.xs,
+            self.bs,
+            self.rs,
+            self.ds,
+            self.ids,
+            self.t1s,
+            self.t2s,
+            self.offs,
+            self.dims,
+            self.nlev,
+            self.minv,
+            self.dense,
+            int(params.smoothing),
+            int(params.coarse_sweeps),
+            bx,
+            by,
+            bt,
+            self.closed,
+            self.partial,
+        )
         z[...] = self.z
         return float(rz)
 
     def _solve(self, x, bb, params):
         bx, by, bt = self.codes
-        return mgpcg_solve(self.b, bb, x, self.r, self.z, self.s, self.q, self.xs, self.bs, self.rs, self.ds,
-                           self.ids, self.t1s, self.t2s, self.offs, self.dims, self.nlev, self.minv, self.dense,
-                           int(params.smoothing), int(params.coarse_sweeps), bx, by, bt, self.closed,
-                           self.partial, float(params.tol), int(params.max_iter), bool(params.warm_start))
+        return mgpcg_solve(
+            self.b,
+            bb,
+            x,
+            self.r,
+            self.z,
+            self.s,
+            self.q,
+            self.xs,
+            self.bs,
+            self.rs,
+            self.ds,
+            self.ids,
+            self.t1s,
+            self.t2s,
+            self.offs,
+            self.dims,
+            self.nlev,
+            self.minv,
+            self.dense,
+            int(params.smoothing),
+            int(params.coarse_sweeps),
+            bx,
+            by,
+            bt,
+            self.closed,
+            self.partial,
+            float(params.tol),
+            int(params.max_iter),
+            bool(params.warm_start),
+        )
 
 
 # ---------------------------------------------------------------- the plugin

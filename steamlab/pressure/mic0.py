@@ -11,13 +11,14 @@ m_l the number of l's other upper neighbours (+x, +y, +z) inside the grid; where
 falls below sigma d_c (sigma = 0.25) it is reset to d_c, a safeguard against a
 near-singular factor.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..kernels.jit import jit
-from ..registry import register
-from .iccg import IccgSolver, _Workspace, a_diagonal
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.pressure.iccg import IccgSolver, _Workspace, a_diagonal
 
 
 @dataclass

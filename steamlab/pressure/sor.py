@@ -35,6 +35,7 @@ Gauss-Seidel (omega = 1).  The residual is
 computed (one extra pass) every ``check_every`` sweeps.  The same sweep, with omega = 1 and
 forward then reverse colour order, is the smoother of ``pressure=mgpcg``.
 """
+
 from __future__ import annotations
 
 import math
@@ -44,10 +45,18 @@ from typing import Optional
 import numpy as np
 from numba import prange
 
-from ..grid import OPEN, PERIODIC, WALL, MacGrid
-from ..kernels.jit import jit
-from ..registry import register
-from .jacobi import SERIAL_CELLS, MatrixFreeProjection, Workspace, check_int, fill, neighbour_cell, residual_bc
+from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
+from steamlab.core.registry import register
+from steamlab.kernels.jit import jit
+from steamlab.pressure.jacobi import (
+    SERIAL_CELLS,
+    MatrixFreeProjection,
+    Workspace,
+    check_int,
+    fill,
+    neighbour_cell,
+    residual_bc,
+)
 
 
 @jit(inline="always")
@@ -97,8 +106,11 @@ def _relax_row(x, b, d, inv_d, omega, k, j, i0, bx, by, bt, reverse):
         dr = d[k, j, i_first]
         idr = inv_d[k, j, i_first]
     for i in range(i_first, i_stop, 2):
-        s = (x[k, j, i - 1] + x[k, j, i + 1]) + (cjm * x[k, jm, i] + cjp * x[k, jp, i]) \
+        s = (
+            (x[k, j, i - 1] + x[k, j, i + 1])
+            + (cjm * x[k, jm, i] + cjp * x[k, jp, i])
             + (ckm * x[km, j, i] + ckp * x[kp, j, i])
+        )
         x[k, j, i] += omega * ((b[k, j, i] + s) - dr * x[k, j, i]) * idr
     if hi_end and not reverse:
         _relax(x, b, d, inv_d, omega, k, j, nx - 1, bx, by, bt)
@@ -178,7 +190,7 @@ def sor_solve(b, bb, x, r, d, inv_d, omega, bx, by, bt, partial, tol, max_iter, 
 
 def axis_eigenvalues(n: int, lo: int, hi: int) -> np.ndarray:
     """Sorted eigenvalues of the 1D part of A along an axis of n cells with end kinds lo, hi
-    (codes of steamlab.grid; periodic means both)."""
+    (codes of steamlab.core.grid; periodic means both)."""
     if lo == PERIODIC or hi == PERIODIC:
         lam = 4.0 * np.sin(np.pi * np.arange(n) / n) ** 2
     elif lo == WALL and hi == WALL:
@@ -251,9 +263,23 @@ class _SorWorkspace(Workspace):
 
     def _solve(self, x, bb, params):
         bx, by, bt = self.codes
-        return sor_solve(self.b, bb, x, self.r, self.d, self.inv_d, self.omega, bx, by, bt, self.partial,
-                         float(params.tol), int(params.max_iter), int(params.check_every),
-                         bool(params.warm_start))
+        return sor_solve(
+            self.b,
+            bb,
+            x,
+            self.r,
+            self.d,
+            self.inv_d,
+            self.omega,
+            bx,
+            by,
+            bt,
+            self.partial,
+            float(params.tol),
+            int(params.max_iter),
+            int(params.check_every),
+            bool(params.warm_start),
+        )
 
 
 @register("pressure", "sor", SorParams)
@@ -263,8 +289,9 @@ class SorSolver(MatrixFreeProjection):
     def check_params(self, params) -> None:
         om = params.omega
         if om is not None and not (isinstance(om, (int, float)) and not isinstance(om, bool) and 0.0 < om < 2.0):
-            raise ValueError(f"pressure.omega={om!r} is not allowed: SOR needs 0 < omega < 2 "
-                             "(or null for the grid's optimum)")
+            raise ValueError(
+                f"pressure.omega={om!r} is not allowed: SOR needs 0 < omega < 2 (or null for the grid's optimum)"
+            )
         check_int(params.check_every, "check_every")
 
     def make_workspace(self, grid: MacGrid) -> Workspace:

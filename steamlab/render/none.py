@@ -1,7 +1,8 @@
 """``render=none``: no frames (the ray caster arrives with the render issue)."""
+
 from dataclasses import dataclass
 
-from ..registry import register
+from steamlab.core.registry import register
 
 
 @dataclass

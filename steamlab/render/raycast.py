@@ -49,6 +49,7 @@ renderer's without the feature.
 
 Display value: round(255 * (1 - exp(-exposure * L)) ** (1 / gamma)).
 """
+
 from __future__ import annotations
 
 import math
@@ -58,9 +59,9 @@ from typing import List, Optional
 import numba
 import numpy as np
 
-from ..kernels.interp import clamp_index, sample_linear
-from ..kernels.jit import jit
-from ..registry import register
+from steamlab.core.registry import register
+from steamlab.kernels.interp import clamp_index, sample_linear
+from steamlab.kernels.jit import jit
 
 MAX_PIXELS_PER_SIDE = 8192
 MAX_RENDER_CELLS = 1 << 26  # fine render grid limit: density + T_light are 1 GiB at float64
@@ -286,14 +287,18 @@ def _sweep_layer(r, t, base, up, nb, nc, sb, sc, ob, oc, half):
             fb = p + ob
             ib = int(math.floor(fb))
             tb = fb - ib
-            t_up = ((_ghost_one(t, up, sb, sc, nb, nc, ib, ic) * (1.0 - tb)
-                     + _ghost_one(t, up, sb, sc, nb, nc, ib + 1, ic) * tb) * (1.0 - tc)
-                    + (_ghost_one(t, up, sb, sc, nb, nc, ib, ic + 1) * (1.0 - tb)
-                       + _ghost_one(t, up, sb, sc, nb, nc, ib + 1, ic + 1) * tb) * tc)
+            t_up = (
+                _ghost_one(t, up, sb, sc, nb, nc, ib, ic) * (1.0 - tb)
+                + _ghost_one(t, up, sb, sc, nb, nc, ib + 1, ic) * tb
+            ) * (1.0 - tc) + (
+                _ghost_one(t, up, sb, sc, nb, nc, ib, ic + 1) * (1.0 - tb)
+                + _ghost_one(t, up, sb, sc, nb, nc, ib + 1, ic + 1) * tb
+            ) * tc
             jb, ub = clamp_index(fb, nb)
             jb1 = jb + 1 if nb > 1 else jb
-            r_up = ((r[up + jb * sb + jc * sc] * (1.0 - ub) + r[up + jb1 * sb + jc * sc] * ub) * (1.0 - uc)
-                    + (r[up + jb * sb + jc1 * sc] * (1.0 - ub) + r[up + jb1 * sb + jc1 * sc] * ub) * uc)
+            r_up = (r[up + jb * sb + jc * sc] * (1.0 - ub) + r[up + jb1 * sb + jc * sc] * ub) * (1.0 - uc) + (
+                r[up + jb * sb + jc1 * sc] * (1.0 - ub) + r[up + jb1 * sb + jc1 * sc] * ub
+            ) * uc
             idx = base + p * sb + q * sc
             t[idx] = t_up * math.exp(-half * (r[idx] + r_up))
 
@@ -332,8 +337,34 @@ def light_transmittance(rho, h, sigma, lx, ly, lz, out):
 
 
 @jit
-def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient, water, g, sigma, albedo, step,
-              min_t, bg_r, bg_g, bg_b, solid=None, solid_box=None, hs=1.0, solid_color=None):
+def march_ray(
+    rho,
+    tlight,
+    h,
+    occ,
+    ox,
+    oy,
+    oz,
+    dx,
+    dy,
+    dz,
+    ldir,
+    light,
+    ambient,
+    water,
+    g,
+    sigma,
+    albedo,
+    step,
+    min_t,
+    bg_r,
+    bg_g,
+    bg_b,
+    solid=None,
+    solid_box=None,
+    hs=1.0,
+    solid_color=None,
+):
     """Radiance (r, g, b) and final transmittance T along the ray o + t d (unit d) through the domain.
 
     ``rho`` and ``tlight`` are cell-centred on cells of size h; ``occ`` is the box
@@ -368,8 +399,9 @@ def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient,
                 nl = -ldir[2] if dz > 0.0 else ldir[2]
             sun = 0.0
             if nl > 0.0:
-                sun = nl * sample_linear(tlight, 0.5, 0.5, 0.5, ox + t_hit * dx, oy + t_hit * dy, oz + t_hit * dz,
-                                         inv_h)
+                sun = nl * sample_linear(
+                    tlight, 0.5, 0.5, 0.5, ox + t_hit * dx, oy + t_hit * dy, oz + t_hit * dz, inv_h
+                )
             surf_r = solid_color[0] / math.pi * (light[0] * sun + 0.25 * ambient[0])
             surf_g = solid_color[1] / math.pi * (light[1] * sun + 0.25 * ambient[1])
             surf_b = solid_color[2] / math.pi * (light[2] * sun + 0.25 * ambient[2])
@@ -424,8 +456,35 @@ def march_ray(rho, tlight, h, occ, ox, oy, oz, dx, dy, dz, ldir, light, ambient,
 
 
 @jit(parallel=True)
-def render_image(rho, tlight, h, occ, cam, fwd, right, up, tan_half, ldir, light, ambient, water, g, sigma, albedo,
-                 step, min_t, sky, rows, out, trans, has_solid, solid, solid_box, hs, solid_color):
+def render_image(
+    rho,
+    tlight,
+    h,
+    occ,
+    cam,
+    fwd,
+    right,
+    up,
+    tan_half,
+    ldir,
+    light,
+    ambient,
+    water,
+    g,
+    sigma,
+    albedo,
+    step,
+    min_t,
+    sky,
+    rows,
+    out,
+    trans,
+    has_solid,
+    solid,
+    solid_box,
+    hs,
+    solid_color,
+):
     """out[row, col] = linear radiance of the pixel's centre ray; trans[row, col] = its transmittance.
 
     Pinhole camera at ``cam`` with orthonormal (fwd, right, up), vertical half-angle
@@ -446,13 +505,59 @@ def render_image(rho, tlight, h, occ, cam, fwd, right, up, tan_half, ldir, light
             dz = fwd[2] + sx * right[2] + sy * up[2]
             inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
             if has_solid:
-                r, gg, b, T = march_ray(rho, tlight, h, occ, cam[0], cam[1], cam[2], dx * inv, dy * inv, dz * inv,
-                                        ldir, light, ambient, water, g, sigma, albedo, step, min_t,
-                                        sky[row, 0], sky[row, 1], sky[row, 2], solid, solid_box, hs, solid_color)
+                r, gg, b, T = march_ray(
+                    rho,
+                    tlight,
+                    h,
+                    occ,
+                    cam[0],
+                    cam[1],
+                    cam[2],
+                    dx * inv,
+                    dy * inv,
+                    dz * inv,
+                    ldir,
+                    light,
+                    ambient,
+                    water,
+                    g,
+                    sigma,
+                    albedo,
+                    step,
+                    min_t,
+                    sky[row, 0],
+                    sky[row, 1],
+                    sky[row, 2],
+                    solid,
+                    solid_box,
+                    hs,
+                    solid_color,
+                )
             else:
-                r, gg, b, T = march_ray(rho, tlight, h, occ, cam[0], cam[1], cam[2], dx * inv, dy * inv, dz * inv,
-                                        ldir, light, ambient, water, g, sigma, albedo, step, min_t,
-                                        sky[row, 0], sky[row, 1], sky[row, 2])
+                r, gg, b, T = march_ray(
+                    rho,
+                    tlight,
+                    h,
+                    occ,
+                    cam[0],
+                    cam[1],
+                    cam[2],
+                    dx * inv,
+                    dy * inv,
+                    dz * inv,
+                    ldir,
+                    light,
+                    ambient,
+                    water,
+                    g,
+                    sigma,
+                    albedo,
+                    step,
+                    min_t,
+                    sky[row, 0],
+                    sky[row, 1],
+                    sky[row, 2],
+                )
             out[row, col, 0] = r
             out[row, col, 1] = gg
             out[row, col, 2] = b
@@ -561,25 +666,40 @@ class Raycast:
 
     enabled = True
 
-    def __init__(self, params: RaycastParams, grid=None, scene_extinction: float = 4.0, solid=None,
-                 **context) -> None:
+    def __init__(self, params: RaycastParams, grid=None, scene_extinction: float = 4.0, solid=None, **context) -> None:
         p = params
         # the steam's optical cross-section per unit mass: the scene's, unless the render gives one
         self.extinction = float(scene_extinction if p.extinction is None else p.extinction)
         for key in ("width", "height"):
             v = getattr(p, key)
-            _need(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= MAX_PIXELS_PER_SIDE,
-                  key, v, f"an integer number of pixels in [1, {MAX_PIXELS_PER_SIDE}]")
-        _need(isinstance(p.upsample, (int, np.integer)) and not isinstance(p.upsample, bool) and p.upsample >= 1,
-              "upsample", p.upsample, "an integer >= 1 (render cells per grid cell along each axis)")
+            _need(
+                isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= MAX_PIXELS_PER_SIDE,
+                key,
+                v,
+                f"an integer number of pixels in [1, {MAX_PIXELS_PER_SIDE}]",
+            )
+        _need(
+            isinstance(p.upsample, (int, np.integer)) and not isinstance(p.upsample, bool) and p.upsample >= 1,
+            "upsample",
+            p.upsample,
+            "an integer >= 1 (render cells per grid cell along each axis)",
+        )
         _need(_finite(p.fov) and 0.0 < p.fov < 180.0, "fov", p.fov, "degrees in (0, 180)")
         _need(_finite(p.g) and -1.0 < p.g < 1.0, "g", p.g, "the Henyey-Greenstein asymmetry in (-1, 1)")
-        _need(_finite(self.extinction) and self.extinction >= 0.0, "extinction", self.extinction,
-              "a finite value >= 0 (render.extinction, or scene.extinction when it is null)")
+        _need(
+            _finite(self.extinction) and self.extinction >= 0.0,
+            "extinction",
+            self.extinction,
+            "a finite value >= 0 (render.extinction, or scene.extinction when it is null)",
+        )
         _need(_finite(p.albedo) and 0.0 <= p.albedo <= 1.0, "albedo", p.albedo, "in [0, 1]")
         _need(_finite(p.step) and p.step > 0.0, "step", p.step, "a finite step > 0 (render cells)")
-        _need(_finite(p.min_transmittance) and 0.0 <= p.min_transmittance < 1.0, "min_transmittance",
-              p.min_transmittance, "in [0, 1)")
+        _need(
+            _finite(p.min_transmittance) and 0.0 <= p.min_transmittance < 1.0,
+            "min_transmittance",
+            p.min_transmittance,
+            "in [0, 1)",
+        )
         _need(_finite(p.exposure) and p.exposure > 0.0, "exposure", p.exposure, "a finite value > 0")
         _need(_finite(p.gamma) and p.gamma > 0.0, "gamma", p.gamma, "a finite value > 0")
         self.camera = _vec3(p, "camera")
@@ -641,11 +761,17 @@ class Raycast:
             return
         u = int(self.params.upsample)
         fine = (grid.nz * u, grid.ny * u, grid.nx * u)
-        _need(fine[0] * fine[1] * fine[2] <= MAX_RENDER_CELLS, "upsample", u,
-              f"the render grid {list(fine[::-1])} exceeds {MAX_RENDER_CELLS} cells; lower it")
+        _need(
+            fine[0] * fine[1] * fine[2] <= MAX_RENDER_CELLS,
+            "upsample",
+            u,
+            f"the render grid {list(fine[::-1])} exceeds {MAX_RENDER_CELLS} cells; lower it",
+        )
         if self._has_solid and self._solid.shape != grid.shape:
-            raise ValueError(f"render: the solid mask has shape {self._solid.shape}; the grid's is {grid.shape} "
-                             f"(give a mask for this grid with set_solid)")
+            raise ValueError(
+                f"render: the solid mask has shape {self._solid.shape}; the grid's is {grid.shape} "
+                f"(give a mask for this grid with set_solid)"
+            )
         self.grid = grid
         self._fine = np.zeros(fine)
         self._volumes = {grid.shape: np.zeros(grid.shape), fine: np.zeros(fine)}
@@ -665,8 +791,9 @@ class Raycast:
     def splat(self, grid, droplets) -> np.ndarray:
         """Droplet masses as density on the render grid ``upsample`` times finer than ``grid`` (internal buffer)."""
         self._ensure(grid)
-        splat_droplets(droplets.x, droplets.y, droplets.z, droplets.m, int(droplets.n),
-                       grid.h / self.params.upsample, self._fine)
+        splat_droplets(
+            droplets.x, droplets.y, droplets.z, droplets.m, int(droplets.n), grid.h / self.params.upsample, self._fine
+        )
         return self._fine
 
     def light_volume(self, grid, density) -> np.ndarray:
@@ -682,12 +809,16 @@ class Raycast:
         self._ensure(grid)
         density = np.ascontiguousarray(density, dtype=np.float64)
         if density.ndim != 3 or density.shape[0] % grid.nz or density.shape[0] // grid.nz == 0:
-            raise ValueError(f"render: density has shape {density.shape}; the grid needs {grid.shape} "
-                             f"or {self.params.upsample} times finer")
+            raise ValueError(
+                f"render: density has shape {density.shape}; the grid needs {grid.shape} "
+                f"or {self.params.upsample} times finer"
+            )
         u = density.shape[0] // grid.nz
         if density.shape != (grid.nz * u, grid.ny * u, grid.nx * u) or u not in (1, self.params.upsample):
-            raise ValueError(f"render: density has shape {density.shape}; the grid needs {grid.shape} "
-                             f"or {self.params.upsample} times finer")
+            raise ValueError(
+                f"render: density has shape {density.shape}; the grid needs {grid.shape} "
+                f"or {self.params.upsample} times finer"
+            )
         return density, grid.h / u
 
     def render_linear(self, grid, density) -> np.ndarray:
@@ -700,11 +831,35 @@ class Raycast:
         tl = self.light_volume(grid, density)
         cam, fwd, right, up = self._camera_frame(grid)
         occupied_box(density, h, self._occ)
-        render_image(density, tl, h, self._occ, cam, fwd, right, up, math.tan(math.radians(p.fov) / 2.0),
-                     self.light_dir, self.light, self.ambient, self.water, float(p.g), self.extinction,
-                     float(p.albedo), float(p.step), float(p.min_transmittance), self.sky, self._rows, self.linear,
-                     self.transmittance, self._has_solid, self._solid, self._solid_box, float(grid.h),
-                     self.solid_color)
+        render_image(
+            density,
+            tl,
+            h,
+            self._occ,
+            cam,
+            fwd,
+            right,
+            up,
+            math.tan(math.radians(p.fov) / 2.0),
+            self.light_dir,
+            self.light,
+            self.ambient,
+            self.water,
+            float(p.g),
+            self.extinction,
+            float(p.albedo),
+            float(p.step),
+            float(p.min_transmittance),
+            self.sky,
+            self._rows,
+            self.linear,
+            self.transmittance,
+            self._has_solid,
+            self._solid,
+            self._solid_box,
+            float(grid.h),
+            self.solid_color,
+        )
         return self.linear
 
     def render(self, grid, steam, droplets=None) -> np.ndarray:

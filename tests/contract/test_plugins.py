@@ -2,6 +2,7 @@
 
 A new plugin is picked up here by registering it; nothing in this file names plugins.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -11,9 +12,9 @@ import numpy as np
 import pytest
 
 import steamlab
-from steamlab.grid import MacGrid
-from steamlab.registry import KINDS, build, info, names
-from steamlab.state import Droplets
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import KINDS, build, info, names
+from steamlab.core.state import Droplets
 
 CONF = Path(steamlab.__file__).resolve().parent.parent / "conf"
 GRID = MacGrid(10, 8, 12)
@@ -24,8 +25,9 @@ def plugins(kind):
 
 
 def default_cfg(kind, name):
-    return {f.name: f.default for f in dataclasses.fields(info(kind, name).params)
-            if f.default is not dataclasses.MISSING}
+    return {
+        f.name: f.default for f in dataclasses.fields(info(kind, name).params) if f.default is not dataclasses.MISSING
+    }
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -144,7 +146,7 @@ def test_drag_dt0_changes_nothing_and_air_speed_is_kept(name):
 
 
 def test_unknown_plugin_lists_the_valid_ones():
-    from steamlab.registry import PluginError
+    from steamlab.core.registry import PluginError
 
     with pytest.raises(PluginError, match="iccg"):
         build("pressure", {"name": "nope"})

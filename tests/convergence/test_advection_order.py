@@ -5,13 +5,14 @@ A Gaussian (sigma 0.05) is carried by a uniform velocity over 0.4 at CFL 0.5 on 
 BFECC are second order.  The L1 error is used: the limiters that keep them free of new
 extrema clip the peak itself, which lowers the max-norm order there (as Selle et al. note).
 """
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
-from steamlab.registry import build
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build
 
 NS = (64, 128, 256, 512)
 
@@ -32,8 +33,7 @@ def l1_error(name: str, n: int) -> float:
     return float(np.abs(q[0, 0] - exact).mean())
 
 
-@pytest.mark.parametrize("name, lo, hi", [("semi_lagrangian", 0.7, 1.2), ("maccormack", 1.6, 2.6),
-                                          ("bfecc", 1.6, 2.6)])
+@pytest.mark.parametrize("name, lo, hi", [("semi_lagrangian", 0.7, 1.2), ("maccormack", 1.6, 2.6), ("bfecc", 1.6, 2.6)])
 def test_observed_order(name, lo, hi):
     e = [l1_error(name, n) for n in NS]
     order = np.log2(e[0] / e[-1]) / (len(NS) - 1)

@@ -6,13 +6,14 @@ swirl (a projected sum of a few sine modes, maximum CFL about 0.8), the field a
 Gaussian blob of vapour; 120 steps.  ``python -m pytest -s`` prints the table that
 README.md quotes.
 """
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
-from steamlab.registry import build, names
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build, names
 
 N = 32
 STEPS = 120

@@ -24,6 +24,7 @@ with N cells it would grow with h and the orders come out 1.79 and 1.87 (tending
 from below).  The open top's ghost centre Lz + h/2 does move with h; that costs less
 (orders 1.96 and 1.99 with side walls).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -32,8 +33,8 @@ import numba
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
-from steamlab.registry import build, info, names
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build, info, names
 
 NS = (8, 16, 32)
 
@@ -48,6 +49,8 @@ def one_thread():
     numba.set_num_threads(1)
     yield
     numba.set_num_threads(before)
+
+
 TOL = 1e-9  # relative residual; the error it leaves is < 1e-6 of the discretisation error
 
 
@@ -169,6 +172,8 @@ def test_velocity_with_outflow_has_that_divergence():
 def test_manufactured_solution_is_second_order(name, sides, top):
     e = [error(name, sides, top, n) for n in NS]
     orders = [float(np.log2(e[i] / e[i + 1])) for i in range(len(NS) - 1)]
-    print(f"\npressure={name} sides={sides} top={top}: errors {['%.3g' % x for x in e]}, "
-          f"orders {['%.3f' % o for o in orders]}")
+    print(
+        f"\npressure={name} sides={sides} top={top}: errors {[format(x, '.3g') for x in e]}, "
+        f"orders {[format(o, '.3f') for o in orders]}"
+    )
     assert all(1.8 <= o <= 2.2 for o in orders), (e, orders)

@@ -13,6 +13,7 @@ Ra_c: sigma at Ra = 1600 and 1800, the zero by linear interpolation, refined by 
 at the estimate (regula falsi).  Measured: 1687.45 at dt (-1.19 %), 1680.86 at dt / 2,
 1674.27 extrapolated to dt -> 0 (-1.96 %, the second-order space error).
 """
+
 from __future__ import annotations
 
 import math
@@ -20,7 +21,15 @@ import math
 import numpy as np
 import pytest
 
-from steamlab.rayleigh_benard import K_C, RA_C, RayleighBenard, Setup, neutral_curve, onset, onset_dt_extrapolated
+from steamlab.studies.rayleigh_benard import (
+    K_C,
+    RA_C,
+    RayleighBenard,
+    Setup,
+    neutral_curve,
+    onset,
+    onset_dt_extrapolated,
+)
 
 SETUP = Setup(nz=16, dt_factor=0.05, window=(0.25, 0.45))
 
@@ -54,8 +63,9 @@ def test_the_remaining_error_is_second_order_in_space(nz16):
 
 def test_crank_nicolson_diffusion_reaches_the_dt_to_0_value_directly(nz16):
     *_, rc0 = nz16
-    _, rc = onset((1600.0, 1800.0), Setup(nz=16, dt_factor=0.1,
-                                          diffusion={"name": "implicit", "theta": 0.5, "tol": 1e-12}))
+    _, rc = onset(
+        (1600.0, 1800.0), Setup(nz=16, dt_factor=0.1, diffusion={"name": "implicit", "theta": 0.5, "tol": 1e-12})
+    )
     # measured 1675.27 against 1674.27: forward Euler's diffusion carries the first-order time error
     assert abs(rc / rc0 - 1.0) < 1e-3, (rc, rc0)
 
@@ -72,8 +82,9 @@ def test_the_fit_window_sees_one_mode_and_other_pressure_solvers_agree():
 
 def test_registry_advection_in_the_linear_regime_matches_the_linearisation():
     lin = RayleighBenard(1800.0, SETUP).run()
-    sl = RayleighBenard(1800.0, Setup(nz=16, dt_factor=0.05, amplitude=1e-6,
-                                      advection={"name": "semi_lagrangian"})).run()
+    sl = RayleighBenard(
+        1800.0, Setup(nz=16, dt_factor=0.05, amplitude=1e-6, advection={"name": "semi_lagrangian"})
+    ).run()
     # measured -0.017, i.e. 2 in Ra (d sigma / d Ra = 0.0077): linear interpolation next to the plates
     assert abs(sl - lin) < 0.03, (sl, lin)
 

@@ -3,13 +3,14 @@ layer included, plus the droplets, against what the surface gave (counted at its
 left (counted exactly for a flux-form scheme).  Phase change, droplet motion, diffusion and
 ``muscl`` keep water, so the budget closes to round-off even with vapour and droplets leaving
 through the open top; the semi-Lagrangian family's mass error shows in it, not hidden."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from steamlab.simulation import run_simulation
+from steamlab.core.simulation import run_simulation
 
 BASE = ["grid.shape=[16,12,14]", "run.steps=300", "run.progress=false", "render=none", "output.fields_every=0"]
 
@@ -25,10 +26,17 @@ ROUND_OFF = 1e-12
 SOLVER = 1e-8  # implicit diffusion keeps water to its CG tolerance (1e-10 per solve): 2e-9 measured
 
 
-@pytest.mark.parametrize("extra, tol", [
-    ((), ROUND_OFF), (("scene=fig3_3",), ROUND_OFF), (("grid.sides=open",), ROUND_OFF),
-    (("grid.sides=periodic", "pressure=mgpcg"), ROUND_OFF),
-    (("diffusion=implicit",), SOLVER), (("grid.sides=open", "diffusion=implicit"), SOLVER)])
+@pytest.mark.parametrize(
+    "extra, tol",
+    [
+        ((), ROUND_OFF),
+        (("scene=fig3_3",), ROUND_OFF),
+        (("grid.sides=open",), ROUND_OFF),
+        (("grid.sides=periodic", "pressure=mgpcg"), ROUND_OFF),
+        (("diffusion=implicit",), SOLVER),
+        (("grid.sides=open", "diffusion=implicit"), SOLVER),
+    ],
+)
 def test_budget_closes_with_outflow(compose, tmp_path, extra, tol):
     ds = _diag(compose, tmp_path, *extra)
     err = np.abs(ds["water_budget_error"].values)

@@ -1,5 +1,6 @@
 """The Python API as a notebook uses it: compose, run, open_run, plot, in a few lines; and the
 plugin listing, in Python and on the command line."""
+
 from __future__ import annotations
 
 import json
@@ -11,8 +12,8 @@ import numpy as np
 import pytest
 
 import steamlab
-from steamlab.config import ConfigError
-from steamlab.registry import KINDS, names
+from steamlab.core.config import ConfigError
+from steamlab.core.registry import KINDS, names
 
 TINY = ["grid.shape=[12,10,14]", "run.steps=20", "render=none", "run.progress=false", "output.fields_every=10"]
 
@@ -59,21 +60,26 @@ def test_plugins_lists_every_registered_plugin_with_its_config_defaults():
             assert row["default"] == cfg[p], (kind, name, p)
         assert listing[kind][name]["doc"] and listing[kind][name]["module"] == f"steamlab.{kind}.{name}"
     # the plugins a scene with solids may use say so
-    honour = {k: sorted(n for n, p in listing[k].items() if p["solids"]) for k in ("advection", "diffusion", "pressure")}
+    honour = {
+        k: sorted(n for n, p in listing[k].items() if p["solids"]) for k in ("advection", "diffusion", "pressure")
+    }
     assert honour == {"advection": ["muscl"], "diffusion": ["explicit", "none"], "pressure": ["masked_iccg"]}
     assert list(steamlab.plugins("drag")) == ["drag"]
 
 
 def test_plugins_on_the_command_line():
-    exe = [sys.executable, "-c", "from steamlab.cli import plugins_main; plugins_main()"]
+    exe = [sys.executable, "-c", "from steamlab.cli.run import plugins_main; plugins_main()"]
     env = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
     text = subprocess.run(exe, capture_output=True, text=True, env=env, timeout=300, check=True).stdout
     for kind in KINDS:
         for name in names(kind):
             assert f"  {name} " in text, (kind, name)
     assert "tol: float = 1e-06" in text
-    js = json.loads(subprocess.run(exe + ["pressure", "--json"], capture_output=True, text=True, env=env,
-                                   timeout=300, check=True).stdout)
+    js = json.loads(
+        subprocess.run(
+            exe + ["pressure", "--json"], capture_output=True, text=True, env=env, timeout=300, check=True
+        ).stdout
+    )
     assert js["pressure"]["sor"]["params"]["omega"]["default"] is None
     r = subprocess.run(exe + ["nope"], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 2 and "advection" in r.stderr
@@ -82,10 +88,16 @@ def test_plugins_on_the_command_line():
 def test_api_run_is_the_command_lines_run(tmp_path):
     """The same overrides through the API and through `steamlab` give the same fields, bit for bit."""
     a = steamlab.run(TINY, tmp_path / "api")
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()"]
+    exe = [sys.executable, "-c", "from steamlab.cli.run import main; main()"]
     env = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
-    subprocess.run(exe + TINY + [f"output.dir={tmp_path / 'cli'}"], cwd=tmp_path, env=env, check=True,
-                   capture_output=True, timeout=600)
+    subprocess.run(
+        exe + TINY + [f"output.dir={tmp_path / 'cli'}"],
+        cwd=tmp_path,
+        env=env,
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
     fa, fb = steamlab.open_run(a)["fields"], steamlab.open_run(tmp_path / "cli")["fields"]
     for v in ("temperature", "vapor", "steam"):
         np.testing.assert_array_equal(fa[v].values, fb[v].values)

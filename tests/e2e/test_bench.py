@@ -1,27 +1,46 @@
 """``steamlab-bench`` end to end on tiny grids: every column per size, peak memory from a fresh
 process per size, the bandwidth floor, ``--schemes`` and ``--peers`` (no peer required)."""
+
 from __future__ import annotations
 
 import importlib.util
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from steamlab import bench
-from steamlab.bandwidth import stream_triad
+from steamlab.bench import timing as bench
+from steamlab.bench.bandwidth import stream_triad
+from steamlab.cli import bench as bench_cli
 
-COLUMNS = ["size", "cells", "median_step_ms", *(f"median_{s}_ms" for s in bench.STAGES), "particles",
-           "pressure_iterations_median", "pressure_residual_max", "ns_per_cell", "peak_rss_mb", "rss_end_mb", "rss_before_run_mb", "array_mb",
-           "bytes_total", *(f"bytes_{s}" for s in bench.STAGES), "floor_ms", "floor_ratio",
-           *(f"floor_{s}_ms" for s in bench.STAGES)]
+COLUMNS = [
+    "size",
+    "cells",
+    "median_step_ms",
+    *(f"median_{s}_ms" for s in bench.STAGES),
+    "particles",
+    "pressure_iterations_median",
+    "pressure_residual_max",
+    "ns_per_cell",
+    "peak_rss_mb",
+    "rss_end_mb",
+    "rss_before_run_mb",
+    "array_mb",
+    "bytes_total",
+    *(f"bytes_{s}" for s in bench.STAGES),
+    "floor_ms",
+    "floor_ratio",
+    *(f"floor_{s}_ms" for s in bench.STAGES),
+]
 
 
 def _bench(*args):
-    proc = subprocess.run([sys.executable, "-P", "-m", "steamlab.bench", *args], capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-P", "-m", "steamlab.cli.bench", *args], capture_output=True, text=True, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc.stdout
 
@@ -74,13 +93,31 @@ def test_schemes_is_the_speed_vs_error_table():
 
 
 def test_peers_runs_steamlab_and_skips_missing_peers(tmp_path, monkeypatch):
-    from steamlab import peers
-
+    peers = bench_cli.peer_ports(Path(__file__).parent)
     # peers absent in CI: pretend none is installed, so the skip path is what runs
     monkeypatch.setattr(peers, "PEERS", {name: f"_no_such_module_{name}" for name in peers.PEERS})
     path = tmp_path / "peers.json"
-    bench.main(["--peers", "--sizes", "8", "--warmup", "3", "--steps", "1", "--peer-warmup", "1",
-                "--peer-steps", "1", "--poisson-size", "8", "--stream-mb", "16", "--json", str(path)])
+    bench_cli.main(
+        [
+            "--peers",
+            "--sizes",
+            "8",
+            "--warmup",
+            "3",
+            "--steps",
+            "1",
+            "--peer-warmup",
+            "1",
+            "--peer-steps",
+            "1",
+            "--poisson-size",
+            "8",
+            "--stream-mb",
+            "16",
+            "--json",
+            str(path),
+        ]
+    )
     data = json.loads(path.read_text())
     (row,) = data["smoke"]
     for c in ("steamlab_smoke_ms", "steamlab_smoke_like_ms", "steamlab_full_ms"):
@@ -96,8 +133,7 @@ def test_peers_runs_steamlab_and_skips_missing_peers(tmp_path, monkeypatch):
 
 @pytest.mark.skipif(importlib.util.find_spec("pyamg") is None, reason="pyamg not installed (extra 'peers')")
 def test_pyamg_poisson_reaches_the_tolerance():
-    from steamlab import peers
-
+    peers = bench_cli.peer_ports(Path(__file__).parent)
     pz = peers.poisson(12, tol=1e-6, repeats=1)
     assert pz["pyamg_residual"] <= 1e-6 * 1.01
     assert pz["mgpcg_residual"] <= 1e-6 * 1.01

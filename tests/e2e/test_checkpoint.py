@@ -1,5 +1,6 @@
 """Checkpoints and resume: a run killed with SIGKILL keeps its diagnostics, and resuming from
 its last checkpoint reproduces the uninterrupted run bit for bit."""
+
 from __future__ import annotations
 
 import json
@@ -14,7 +15,7 @@ import pytest
 import xarray as xr
 
 ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
-EXE = [sys.executable, "-c", "from steamlab.cli import main; main()"]
+EXE = [sys.executable, "-c", "from steamlab.cli.run import main; main()"]
 SCENE = ["grid.shape=[16,14,20]", "render=none", "run.progress=false", "output.fields_every=0"]
 EVERY = 40
 
@@ -28,9 +29,13 @@ def killed(tmp_path_factory):
     """A run of (practically) endless steps, killed with SIGKILL once its third checkpoint exists."""
     d = tmp_path_factory.mktemp("ck")
     a = d / "A"
-    proc = subprocess.Popen(EXE + SCENE + ["run.steps=1000000", f"output.checkpoint_every={EVERY}",
-                                           f"output.dir={a}"], cwd=d, env=ENV,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        EXE + SCENE + ["run.steps=1000000", f"output.checkpoint_every={EVERY}", f"output.dir={a}"],
+        cwd=d,
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     target = a / "checkpoints" / f"step_{3 * EVERY:08d}.npz"
     t0 = time.monotonic()
     while not target.exists():
@@ -85,9 +90,11 @@ def test_resume_reproduces_the_uninterrupted_run_bit_for_bit(killed):
 
 def test_resume_refuses_a_changed_run(killed, tmp_path):
     d, a = killed
-    for override, needles in ((["scene.rho=2.0"], ["run.resume", "scene"]),
-                              (["grid.shape=[16,14,22]"], ["run.resume", "grid"]),
-                              (["run.steps=10"], ["run.resume", "run.steps"])):
+    for override, needles in (
+        (["scene.rho=2.0"], ["run.resume", "scene"]),
+        (["grid.shape=[16,14,22]"], ["run.resume", "grid"]),
+        (["run.steps=10"], ["run.resume", "run.steps"]),
+    ):
         args = [x for x in SCENE if not x.startswith("grid.shape") or not override[0].startswith("grid.shape")]
         r = steamlab(*args, *override, f"run.resume={a}", f"output.dir={tmp_path / 'x'}", cwd=d)
         assert r.returncode != 0

@@ -1,4 +1,5 @@
 """The command line as a user meets it: a run writes its files; bad input fails at once, clearly."""
+
 from __future__ import annotations
 
 import json
@@ -16,7 +17,7 @@ ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
 
 
 def steamlab(*args, cwd):
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()"]
+    exe = [sys.executable, "-c", "from steamlab.cli.run import main; main()"]
     return subprocess.run(exe + list(args), cwd=cwd, capture_output=True, text=True, env=ENV, timeout=900)
 
 
@@ -24,8 +25,14 @@ def steamlab(*args, cwd):
 def small_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("run")
     out = d / "out"
-    r = steamlab("grid.shape=[20,16,24]", "run.steps=60", "output.fields_every=20", f"output.dir={out}",
-                 "run.progress=false", cwd=d)
+    r = steamlab(
+        "grid.shape=[20,16,24]",
+        "run.steps=60",
+        "output.fields_every=20",
+        f"output.dir={out}",
+        "run.progress=false",
+        cwd=d,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return out
 
@@ -37,11 +44,30 @@ def test_run_writes_contract_files(small_run):
     assert res["status"] == "completed" and res["steps_completed"] == 60
     diag = xr.open_dataset(small_run / "diagnostics.nc")
     assert diag.sizes["time"] == 60
-    for name in ("steam_mass", "vapor_mass", "water_emitted", "water_outflow", "water_budget_error",
-                 "particle_count", "kinetic_energy", "max_speed", "cfl", "divergence_max", "pressure_iterations",
-                 "pressure_residual", "plume_asymmetry", "circulation_index", "nusselt", "seconds_step",
-                 "seconds_deposit", "seconds_phase_change", "seconds_velocity", "seconds_scalars",
-                 "seconds_drag", "seconds_motion"):
+    for name in (
+        "steam_mass",
+        "vapor_mass",
+        "water_emitted",
+        "water_outflow",
+        "water_budget_error",
+        "particle_count",
+        "kinetic_energy",
+        "max_speed",
+        "cfl",
+        "divergence_max",
+        "pressure_iterations",
+        "pressure_residual",
+        "plume_asymmetry",
+        "circulation_index",
+        "nusselt",
+        "seconds_step",
+        "seconds_deposit",
+        "seconds_phase_change",
+        "seconds_velocity",
+        "seconds_scalars",
+        "seconds_drag",
+        "seconds_motion",
+    ):
         assert name in diag, name
         assert diag[name].attrs.get("units") is not None and diag[name].attrs.get("long_name"), name
     fields = xr.open_dataset(small_run / "fields.nc")
@@ -51,8 +77,16 @@ def test_run_writes_contract_files(small_run):
     assert fields.sizes["x_f"] == fields.sizes["x_c"] + 1 == 21
     assert fields["x_f"].attrs["c_grid_axis_shift"] == -0.5
     for ds in (diag, fields):
-        for key in ("config_yaml", "choices_json", "overrides_json", "git_commit", "git_dirty",
-                    "steamlab_version", "versions_json", "seed"):
+        for key in (
+            "config_yaml",
+            "choices_json",
+            "overrides_json",
+            "git_commit",
+            "git_dirty",
+            "steamlab_version",
+            "versions_json",
+            "seed",
+        ):
             assert key in ds.attrs, key
         assert json.loads(ds.attrs["choices_json"])["scene"] == "fig3_1"
 
@@ -71,8 +105,15 @@ def test_run_makes_steam_and_stays_divergence_free(small_run):
 
 def test_steps_and_overrides_from_the_issue(tmp_path):
     out = tmp_path / "o"
-    r = steamlab("grid.shape=[48,32,40]", "run.steps=20", "scene=fig3_3", "noise=none", f"output.dir={out}",
-                 "run.progress=false", cwd=tmp_path)
+    r = steamlab(
+        "grid.shape=[48,32,40]",
+        "run.steps=20",
+        "scene=fig3_3",
+        "noise=none",
+        f"output.dir={out}",
+        "run.progress=false",
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     ds = netCDF4.Dataset(out / "fields.nc")
     assert ds["temperature"].shape[1:] == (40, 32, 48)  # (z, y, x)

@@ -1,6 +1,7 @@
 """steamlab-export RUN_DIR --vdb: one OpenVDB file per saved frame, read back by an independent
 reader (tinyvdb, and libopenvdb's own Python module where Debian's python3-openvdb is installed)
 and compared with fields.nc."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -24,7 +25,7 @@ GRIDS = {"density": "steam", "temperature": "temperature", "vapor": "vapor"}
 
 
 def _cli(module_main, *args, cwd=None):
-    exe = [sys.executable, "-c", f"from steamlab.cli import {module_main}; {module_main}()"]
+    exe = [sys.executable, "-c", f"from steamlab.cli.run import {module_main}; {module_main}()"]
     return subprocess.run(exe + list(args), capture_output=True, text=True, env=ENV, timeout=900, cwd=cwd)
 
 
@@ -33,8 +34,15 @@ def exported(tmp_path_factory):
     """The default scene and grid (fig3_1, 32^3), 60 steps, frames at steps 0, 30 and 60."""
     d = tmp_path_factory.mktemp("vdb")
     run = d / "run"
-    r = _cli("main", "run.steps=60", "output.fields_every=30", "render=none", "run.progress=false",
-             f"output.dir={run}", cwd=d)
+    r = _cli(
+        "main",
+        "run.steps=60",
+        "output.fields_every=30",
+        "render=none",
+        "run.progress=false",
+        f"output.dir={run}",
+        cwd=d,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     r = _cli("export_main", str(run), "--vdb")
     assert r.returncode == 0, r.stderr[-3000:]
@@ -80,9 +88,12 @@ def test_one_file_per_frame_equal_to_the_netcdf_fields(exported):
     assert 0 < counts["density"] < nx * ny * nz and counts["temperature"] == nx * ny * nz
 
 
-PYOPENVDB = shutil.which("python3") and subprocess.run(
-    ["/usr/bin/python3", "-c", "import pyopenvdb"], capture_output=True).returncode == 0 \
-    if Path("/usr/bin/python3").exists() else False
+PYOPENVDB = (
+    shutil.which("python3")
+    and subprocess.run(["/usr/bin/python3", "-c", "import pyopenvdb"], capture_output=True).returncode == 0
+    if Path("/usr/bin/python3").exists()
+    else False
+)
 
 
 @pytest.mark.skipif(not PYOPENVDB, reason="Debian's python3-openvdb (libopenvdb) is not installed")
@@ -125,7 +136,7 @@ def test_python_api_and_a_grid_subset(tmp_path, exported):
     """From Python the writing runs in a child process: this one's numba keeps its speed."""
     import sys
 
-    from steamlab.io.vdb import export_vdb
+    from steamlab.records.vdb import export_vdb
 
     paths = export_vdb(exported / "fields.nc", tmp_path / "only", grids=("density",))
     assert len(paths) == 3
@@ -139,12 +150,19 @@ def test_a_run_with_solids_exports_its_solid_grid(tmp_path):
     """A teacup run keeps its solid mask in fields.nc (static ``solid``), and every VDB file carries
     it as the ``solid`` grid beside the fields, so Blender's sequence import brings the cup."""
     from steamlab.api import compose
+    from steamlab.core.grid import MacGrid
     from steamlab.physics.solids import build_solids
-    from steamlab.grid import MacGrid
 
     run = tmp_path / "cup"
-    over = ["scene=teacup", "grid.shape=[16,16,16]", "run.steps=10", "output.fields_every=5", "render=none",
-            "run.progress=false", f"output.dir={run}"]
+    over = [
+        "scene=teacup",
+        "grid.shape=[16,16,16]",
+        "run.steps=10",
+        "output.fields_every=5",
+        "render=none",
+        "run.progress=false",
+        f"output.dir={run}",
+    ]
     r = _cli("main", *over, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     cfg = compose(over)

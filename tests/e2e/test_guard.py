@@ -1,6 +1,7 @@
 """The NaN/Inf and blow-up guard and mid-run refusals, on the command line: the run stops at the
 first bad step with one message naming the field, the step, the cell and the likely cause
 (exit 3), result.json says failed with that message, and every file written so far opens."""
+
 from __future__ import annotations
 
 import json
@@ -17,7 +18,7 @@ SMALL = ["grid.shape=[14,12,16]", "render=none", "run.progress=false"]
 
 
 def steamlab(*args, cwd):
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()"]
+    exe = [sys.executable, "-c", "from steamlab.cli.run import main; main()"]
     return subprocess.run(exe + SMALL + list(args), cwd=cwd, capture_output=True, text=True, env=ENV, timeout=900)
 
 
@@ -46,8 +47,15 @@ def test_blow_up_stops_at_max_cfl_and_keeps_every_step_written(tmp_path):
     """k_b = 3000 with semi-Lagrangian advection: the plume accelerates past CFL 50 within a few
     steps; the guard stops the run there and diagnostics.nc and fields.nc hold every step up to it."""
     out = tmp_path / "o"
-    r = steamlab("run.steps=200", "scene.k_b=3000", "advection=semi_lagrangian", "pressure=mgpcg",
-                 "output.fields_every=2", f"output.dir={out}", cwd=tmp_path)
+    r = steamlab(
+        "run.steps=200",
+        "scene.k_b=3000",
+        "advection=semi_lagrangian",
+        "pressure=mgpcg",
+        "output.fields_every=2",
+        f"output.dir={out}",
+        cwd=tmp_path,
+    )
     res, msg = _failed(out, r)
     assert "blew up at step" in msg and "run.max_cfl=50" in msg and "scene.k_b" in msg, msg
     n = res["steps_completed"]
@@ -58,8 +66,16 @@ def test_blow_up_stops_at_max_cfl_and_keeps_every_step_written(tmp_path):
     with xr.open_dataset(out / "fields.nc") as f:
         assert f.sizes["time"] >= 1 and np.isfinite(f["temperature"].values).all()
     # the same case with the guard off runs to the end: the guard, not the numerics, stopped it
-    r2 = steamlab("run.steps=20", "scene.k_b=3000", "advection=semi_lagrangian", "pressure=mgpcg",
-                  "run.max_cfl=0", "output.fields_every=0", f"output.dir={tmp_path / 'off'}", cwd=tmp_path)
+    r2 = steamlab(
+        "run.steps=20",
+        "scene.k_b=3000",
+        "advection=semi_lagrangian",
+        "pressure=mgpcg",
+        "run.max_cfl=0",
+        "output.fields_every=0",
+        f"output.dir={tmp_path / 'off'}",
+        cwd=tmp_path,
+    )
     assert r2.returncode == 0, r2.stderr[-2000:]
 
 
@@ -67,8 +83,14 @@ def test_a_bound_crossed_mid_run_stops_cleanly(tmp_path):
     """muscl limited to 2 sub-steps at dt = 0.5: once the plume's CFL passes 1 the scheme refuses
     the step; the run stops there (no traceback) and keeps the steps before it."""
     out = tmp_path / "o"
-    r = steamlab("run.steps=200", "run.dt=0.5", "advection.max_substeps=2", "diffusion=implicit",
-                 f"output.dir={out}", cwd=tmp_path)
+    r = steamlab(
+        "run.steps=200",
+        "run.dt=0.5",
+        "advection.max_substeps=2",
+        "diffusion=implicit",
+        f"output.dir={out}",
+        cwd=tmp_path,
+    )
     res, msg = _failed(out, r)
     assert "run stopped at step" in msg and "advection.max_substeps=2" in msg and "run.dt" in msg, msg
     n = res["steps_completed"]

@@ -9,6 +9,7 @@ and the reference, collected) and a small ``steamlab-bench --speed-vs-error`` ta
 
 Needs nbformat, nbclient and ipykernel (the ``test`` extra); without them the tests fail
 saying so, they are not skipped."""
+
 from __future__ import annotations
 
 import os
@@ -21,12 +22,21 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from steamlab.sweep import collect
+from steamlab.studies.collect import collect
 
 ANALYSIS = Path(__file__).resolve().parents[2] / "analysis"
 NOTEBOOKS = ("table3_1.ipynb", "benard_onset.ipynb")
-SWEEP = ["scene=fig3_1", "scene.rho=1.0,5.0", "seed=0,1", "grid.shape=[10,8,12]", "run.steps=40", "render=none",
-         "run.progress=false", "output.fields_every=40", "hydra/launcher=basic"]
+SWEEP = [
+    "scene=fig3_1",
+    "scene.rho=1.0,5.0",
+    "seed=0,1",
+    "grid.shape=[10,8,12]",
+    "run.steps=40",
+    "render=none",
+    "run.progress=false",
+    "output.fields_every=40",
+    "hydra/launcher=basic",
+]
 TIMEOUT = 300  # seconds per cell
 
 
@@ -37,8 +47,10 @@ def _missing_nbtools() -> str:
         import nbclient  # noqa: F401
         import nbformat  # noqa: F401
     except ImportError as exc:
-        return (f"the notebook tests need nbformat, nbclient and ipykernel ({exc}); install them with "
-                "pip install nbformat nbclient ipykernel (they belong in the 'test' extra)")
+        return (
+            f"the notebook tests need nbformat, nbclient and ipykernel ({exc}); install them with "
+            "pip install nbformat nbclient ipykernel (they belong in the 'test' extra)"
+        )
     from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
 
     try:
@@ -73,7 +85,7 @@ def sweep(tmp_path_factory):
         return None
     d = tmp_path_factory.mktemp("nbsweep")
     out = d / "multirun"
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()", "-m", *SWEEP, f"hydra.sweep.dir={out}"]
+    exe = [sys.executable, "-c", "from steamlab.cli.run import main; main()", "-m", *SWEEP, f"hydra.sweep.dir={out}"]
     r = subprocess.run(exe, cwd=d, capture_output=True, text=True, env=_env(), timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     table, ds = collect(out)
@@ -86,8 +98,9 @@ def execute(name, sweep_dir, **env):
     """The notebook executed in the analysis folder on sweep_dir (in memory: the file is not rewritten)."""
     nbformat, nbclient = nbtools()
     nb = nbformat.read(ANALYSIS / name, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=TIMEOUT, kernel_name="python3",
-                                     resources={"metadata": {"path": str(ANALYSIS)}})
+    client = nbclient.NotebookClient(
+        nb, timeout=TIMEOUT, kernel_name="python3", resources={"metadata": {"path": str(ANALYSIS)}}
+    )
     try:
         client.execute(env=_env(STEAMLAB_SWEEP=str(sweep_dir), **env))
     except nbclient.exceptions.CellExecutionError as exc:
@@ -199,7 +212,7 @@ def test_onset_rule_in_the_notebook():
     def ci(*above):  # circulation index 0.2 on the given step ranges (inclusive), 0 elsewhere
         c = np.zeros(40)
         for a, b in above:
-            c[a - 1:b] = 0.2
+            c[a - 1 : b] = 0.2
         return c
 
     assert onset(steps, ci((1, 40))) == 1
@@ -217,8 +230,14 @@ def test_onset_rule_in_the_notebook():
 # ------------------------------------------------------------------ analysis/speed_vs_error.ipynb
 
 SVE = "speed_vs_error.ipynb"
-SVE_SWEEP = ["+experiment=speed_vs_error", "grid.shape=[8,8,8]", "run.steps=4", "advection=muscl,bfecc",
-             "pressure=fft", "hydra/launcher=basic"]
+SVE_SWEEP = [
+    "+experiment=speed_vs_error",
+    "grid.shape=[8,8,8]",
+    "run.steps=4",
+    "advection=muscl,bfecc",
+    "pressure=fft",
+    "hydra/launcher=basic",
+]
 
 
 @pytest.fixture(scope="module")
@@ -226,16 +245,24 @@ def sve_inputs(tmp_path_factory):
     """(collected speed_vs_error sweep, accuracy table .nc, the same as .csv); None without the notebook tools."""
     if _missing_nbtools():
         return None
-    from steamlab import accuracy
+    from steamlab.studies import speed_vs_error as accuracy
 
     d = tmp_path_factory.mktemp("svesweep")
     out = d / "multirun"
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()", "-m", *SVE_SWEEP, f"hydra.sweep.dir={out}"]
+    exe = [
+        sys.executable,
+        "-c",
+        "from steamlab.cli.run import main; main()",
+        "-m",
+        *SVE_SWEEP,
+        f"hydra.sweep.dir={out}",
+    ]
     r = subprocess.run(exe, cwd=d, capture_output=True, text=True, env=_env(), timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     table, _ = collect(out)
-    assert list(table["role"]) == ["compared", "compared", "reference", "reference check"], \
-        table[["job", "status", "role"]]
+    assert list(table["role"]) == ["compared", "compared", "reference", "reference check"], table[
+        ["job", "status", "role"]
+    ]
     import numba
 
     threads = numba.get_num_threads()

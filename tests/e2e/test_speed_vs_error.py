@@ -2,6 +2,7 @@
 (every registered plugin, errors ordered as theory says, the Pareto marking) and the Hydra
 study ``+experiment=speed_vs_error`` end to end on a tiny grid, with its reference job and
 the error columns steamlab-collect adds."""
+
 from __future__ import annotations
 
 import json
@@ -17,9 +18,9 @@ import xarray as xr
 import yaml
 from omegaconf import OmegaConf
 
-from steamlab import accuracy
-from steamlab.registry import names
-from steamlab.studies import air_average, coarsen, field_errors, reference_overrides, reference_ratio
+from steamlab.core.registry import names
+from steamlab.studies import speed_vs_error as accuracy
+from steamlab.studies.claims import air_average, coarsen, field_errors, reference_overrides, reference_ratio
 
 N = 16  # cells per side of the analytic cases: seconds, not minutes
 
@@ -66,10 +67,13 @@ def test_the_table_has_every_registered_plugin_with_finite_results(table):
 
 def test_variants_come_from_the_plugins_parameters(table):
     sl = table[(table["kind"] == "advection") & (table["plugin"] == "semi_lagrangian")]
-    assert set(sl["variant"]) == {f"interpolation={i} backtrace={b}" for i in ("linear", "monotone_cubic")
-                                  for b in ("rk2", "euler")}
+    assert set(sl["variant"]) == {
+        f"interpolation={i} backtrace={b}" for i in ("linear", "monotone_cubic") for b in ("rk2", "euler")
+    }
     r = row(table, "advection", "semi_lagrangian", "interpolation=monotone_cubic backtrace=euler")
-    assert r["overrides"] == "advection=semi_lagrangian advection.interpolation=monotone_cubic advection.backtrace=euler"
+    assert (
+        r["overrides"] == "advection=semi_lagrangian advection.interpolation=monotone_cubic advection.backtrace=euler"
+    )
     assert not row(table, "advection", "semi_lagrangian", "interpolation=linear backtrace=rk2")["default"]
     assert row(table, "advection", "muscl")["default"]
 
@@ -91,7 +95,10 @@ def test_diffusers_match_the_heat_kernel_and_none_does_not(table):
         e = row(table, "diffusion", plugin, variant)["error"]
         assert e < 0.1 and e < none / 5, (plugin, variant, e)
     # Crank-Nicolson is second order in time, backward Euler first: at 10 steps CN is closer
-    assert row(table, "diffusion", "implicit", "theta=0.5")["error"] < row(table, "diffusion", "implicit", "theta=1")["error"]
+    assert (
+        row(table, "diffusion", "implicit", "theta=0.5")["error"]
+        < row(table, "diffusion", "implicit", "theta=1")["error"]
+    )
 
 
 def test_pressure_solvers_reach_their_tolerance(table):
@@ -106,7 +113,10 @@ def test_pressure_solvers_reach_their_tolerance(table):
 def test_drag_exponential_is_exact_for_beta_1(table):
     assert row(table, "drag", "exponential", case="beta1_gravity")["error"] < 1e-12
     assert row(table, "drag", "explicit", case="beta1_gravity")["error"] > 1e-3
-    assert row(table, "drag", "exponential", case="beta1.3")["error"] < row(table, "drag", "explicit", case="beta1.3")["error"]
+    assert (
+        row(table, "drag", "exponential", case="beta1.3")["error"]
+        < row(table, "drag", "explicit", case="beta1.3")["error"]
+    )
 
 
 def test_pareto_front_on_a_hand_made_table():
@@ -116,8 +126,15 @@ def test_pareto_front_on_a_hand_made_table():
     assert list(accuracy.pareto_front(s, e)) == [True, True, True, False, True, False, False, True]
     assert list(accuracy.pareto_front([1.0], [1.0])) == [True]
     assert list(accuracy.pareto_front([1.0, 1.0], [1.0, 2.0])) == [True, False]  # same time, worse error
-    df = pd.DataFrame({"kind": ["a", "a", "b", "b"], "case": "c", "n": [8, 8, 8, 16], "seconds": [1.0, 2.0, 2.0, 1.0],
-                       "error": [0.5, 0.1, 0.9, 0.9]})
+    df = pd.DataFrame(
+        {
+            "kind": ["a", "a", "b", "b"],
+            "case": "c",
+            "n": [8, 8, 8, 16],
+            "seconds": [1.0, 2.0, 2.0, 1.0],
+            "error": [0.5, 0.1, 0.9, 0.9],
+        }
+    )
     marked = accuracy.mark_pareto(df)
     assert list(marked["pareto"]) == [True, True, True, True]  # b's two rows are in different n groups
     df.loc[1, "error"] = 0.6
@@ -127,7 +144,7 @@ def test_pareto_front_on_a_hand_made_table():
 def test_bench_option_prints_and_writes_csv_and_netcdf(tmp_path, capsys):
     import numba
 
-    from steamlab.bench import main
+    from steamlab.cli.bench import main
 
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -139,8 +156,22 @@ def test_bench_option_prints_and_writes_csv_and_netcdf(tmp_path, capsys):
 
 def _bench_option(tmp_path, capsys, main):
     csv, nc = tmp_path / "t.csv", tmp_path / "t.nc"
-    main(["--speed-vs-error", "--sizes", "8", "--kinds", "drag", "diffusion", "--repeats", "2",
-          "--out", str(csv), "--out", str(nc)])
+    main(
+        [
+            "--speed-vs-error",
+            "--sizes",
+            "8",
+            "--kinds",
+            "drag",
+            "diffusion",
+            "--repeats",
+            "2",
+            "--out",
+            str(csv),
+            "--out",
+            str(nc),
+        ]
+    )
     out = capsys.readouterr().out
     assert "## drag: beta1_gravity" in out and "## diffusion: heat_kernel" in out and "| exponential |" in out
     assert "default drag=exponential (beta1_gravity, n=8): on the Pareto front" in out
@@ -159,17 +190,46 @@ def _bench_option(tmp_path, capsys, main):
 
 
 def test_reference_overrides_refine_the_sweep_without_its_sweeps():
-    cfg = OmegaConf.create({
-        "grid": {"shape": [8, 6, 10], "h": 1.0}, "run": {"dt": 0.1, "steps": 5}, "output": {"fields_every": 0},
-        "scene": {"epsilon": 0.3, "particle_mass": 0.05, "max_particles": 1000},
-        "hydra": {"overrides": {"task": ["+experiment=speed_vs_error", "grid.shape=[8,6,10]", "run.steps=5",
-                                         "advection=semi_lagrangian,bfecc", "pressure=iccg", "scene.epsilon=0.3",
-                                         "pressure.tol=1e-5", "scene.rho=2.0", "seed=3"]}}})
+    cfg = OmegaConf.create(
+        {
+            "grid": {"shape": [8, 6, 10], "h": 1.0},
+            "run": {"dt": 0.1, "steps": 5},
+            "output": {"fields_every": 0},
+            "scene": {"epsilon": 0.3, "particle_mass": 0.05, "max_particles": 1000},
+            "hydra": {
+                "overrides": {
+                    "task": [
+                        "+experiment=speed_vs_error",
+                        "grid.shape=[8,6,10]",
+                        "run.steps=5",
+                        "advection=semi_lagrangian,bfecc",
+                        "pressure=iccg",
+                        "scene.epsilon=0.3",
+                        "pressure.tol=1e-5",
+                        "scene.rho=2.0",
+                        "seed=3",
+                    ]
+                }
+            },
+        }
+    )
     got = reference_overrides(cfg, 2, ["pressure=fft", "advection=bfecc"])
-    assert got == ["+experiment=speed_vs_error", "scene.rho=2.0", "seed=3", "grid.shape=[16,12,19]", "grid.h=0.5",
-                   "run.dt=0.05", "run.steps=10", "output.fields_every=0", "scene.epsilon=0.6",
-                   "scene.particle_mass=0.00625", "scene.max_particles=8000", "run.progress=false",
-                   "pressure=fft", "advection=bfecc"]
+    assert got == [
+        "+experiment=speed_vs_error",
+        "scene.rho=2.0",
+        "seed=3",
+        "grid.shape=[16,12,19]",
+        "grid.h=0.5",
+        "run.dt=0.05",
+        "run.steps=10",
+        "output.fields_every=0",
+        "scene.epsilon=0.6",
+        "scene.particle_mass=0.00625",
+        "scene.max_particles=8000",
+        "run.progress=false",
+        "pressure=fft",
+        "advection=bfecc",
+    ]
     assert "grid.shape=[24,18,28]" in reference_overrides(cfg, 3)
     with pytest.raises(ValueError, match="refine"):
         reference_overrides(cfg, 0)
@@ -206,13 +266,28 @@ def _env():
 def study(tmp_path_factory):
     d = tmp_path_factory.mktemp("sve")
     sweep = d / "multirun"
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()", "-m", "+experiment=speed_vs_error",
-           "grid.shape=[8,8,8]", "run.steps=6", "advection=muscl,bfecc", "pressure=iccg,fft",
-           f"hydra.sweep.dir={sweep}"]
+    exe = [
+        sys.executable,
+        "-c",
+        "from steamlab.cli.run import main; main()",
+        "-m",
+        "+experiment=speed_vs_error",
+        "grid.shape=[8,8,8]",
+        "run.steps=6",
+        "advection=muscl,bfecc",
+        "pressure=iccg,fft",
+        f"hydra.sweep.dir={sweep}",
+    ]
     r = subprocess.run(exe, cwd=d, capture_output=True, text=True, env=_env(), timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
-    c = subprocess.run([sys.executable, "-c", "import sys; from steamlab.sweep import main; sys.exit(main())",
-                        str(sweep)], cwd=d, capture_output=True, text=True, env=_env(), timeout=300)
+    c = subprocess.run(
+        [sys.executable, "-c", "import sys; from steamlab.cli.collect import main; sys.exit(main())", str(sweep)],
+        cwd=d,
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=300,
+    )
     assert c.returncode == 0, c.stderr[-3000:]
     return sweep
 

@@ -1,5 +1,6 @@
 """The stability study (experiments/stability.yaml) end to end on a few of its cases, and its
 collector's classification of outcomes on job directories made by hand."""
+
 from __future__ import annotations
 
 import json
@@ -13,9 +14,9 @@ import pytest
 import xarray as xr
 import yaml
 
-from steamlab.stability import case_row
-from steamlab.sweep import _read_job
-from steamlab.sweep import collect as collect_sweep
+from steamlab.studies.collect import _read_job
+from steamlab.studies.collect import collect as collect_sweep
+from steamlab.studies.stability import case_row
 
 ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
 CASES = "zero_sources,stiff_drag_explicit,explicit_diffusion_refused,particle_cap"
@@ -25,10 +26,23 @@ CASES = "zero_sources,stiff_drag_explicit,explicit_diffusion_refused,particle_ca
 def study(tmp_path_factory):
     d = tmp_path_factory.mktemp("stability")
     sweep = d / "sweep"
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()"]
-    r = subprocess.run(exe + ["-m", "+experiment=stability", "grid.shape=[10,8,12]", "run.steps=30",
-                              f"+case={CASES}", f"hydra.sweep.dir={sweep}"],
-                       cwd=d, capture_output=True, text=True, env=ENV, timeout=900)
+    exe = [sys.executable, "-c", "from steamlab.cli.run import main; main()"]
+    r = subprocess.run(
+        exe
+        + [
+            "-m",
+            "+experiment=stability",
+            "grid.shape=[10,8,12]",
+            "run.steps=30",
+            f"+case={CASES}",
+            f"hydra.sweep.dir={sweep}",
+        ],
+        cwd=d,
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     table, ds = collect_sweep(sweep)
     return sweep, table, ds
@@ -61,16 +75,33 @@ def _job(tmp_path, name, status, steps_done, cfl, expect="bounded", budget=1e-14
     p = tmp_path / name
     (p / ".hydra").mkdir(parents=True)
     (p / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump([f"+case={name}"]))
-    (p / ".hydra" / "config.yaml").write_text(yaml.safe_dump(
-        {"run": {"steps": 10, "max_cfl": max_cfl}, "case": {"name": name, "expect": expect, "budget_tol": 1e-8}}))
-    (p / "result.json").write_text(json.dumps({"status": status, "steps_completed": steps_done,
-                                               "error": "" if status == "completed" else "SimulationError: boom"}))
+    (p / ".hydra" / "config.yaml").write_text(
+        yaml.safe_dump(
+            {"run": {"steps": 10, "max_cfl": max_cfl}, "case": {"name": name, "expect": expect, "budget_tol": 1e-8}}
+        )
+    )
+    (p / "result.json").write_text(
+        json.dumps(
+            {
+                "status": status,
+                "steps_completed": steps_done,
+                "error": "" if status == "completed" else "SimulationError: boom",
+            }
+        )
+    )
     if steps_done:
         n = steps_done
-        xr.Dataset({"max_speed": ("time", np.linspace(1, 2, n)), "cfl": ("time", np.full(n, cfl)),
-                    "steam_mass": ("time", np.ones(n)), "vapor_mass": ("time", np.ones(n)),
-                    "kinetic_energy": ("time", np.ones(n)), "water_budget_error": ("time", np.full(n, budget)),
-                    "particle_count": ("time", np.arange(n))}).to_netcdf(p / "diagnostics.nc")
+        xr.Dataset(
+            {
+                "max_speed": ("time", np.linspace(1, 2, n)),
+                "cfl": ("time", np.full(n, cfl)),
+                "steam_mass": ("time", np.ones(n)),
+                "vapor_mass": ("time", np.ones(n)),
+                "kinetic_energy": ("time", np.ones(n)),
+                "water_budget_error": ("time", np.full(n, budget)),
+                "particle_count": ("time", np.arange(n)),
+            }
+        ).to_netcdf(p / "diagnostics.nc")
     return _read_job(tmp_path, p)
 
 

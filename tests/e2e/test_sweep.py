@@ -1,5 +1,6 @@
 """Sweeps as a user runs them: a joblib multirun with a failing job and its collection, a
 study from experiments/, and bitwise reproducibility across worker processes."""
+
 from __future__ import annotations
 
 import json
@@ -13,13 +14,13 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from steamlab.sweep import collect as collect_sweep
+from steamlab.studies.collect import collect as collect_sweep
 
 TINY = ["grid.shape=[10,8,12]", "run.steps=20", "run.progress=false", "output.fields_every=10"]
 
 # A Hydra callback that runs in the job's own process (a joblib worker) and records
 # the numba thread count the job ran with.
-PROBE = '''
+PROBE = """
 import json, os
 from pathlib import Path
 from hydra.experimental.callback import Callback
@@ -33,7 +34,7 @@ class ThreadProbe(Callback):
         out = Path(HydraConfig.get().runtime.output_dir)
         out.mkdir(parents=True, exist_ok=True)
         (out / "threads.json").write_text(json.dumps({"threads": numba.get_num_threads(), "pid": os.getpid()}))
-'''
+"""
 
 
 def _env(pythonpath=None):
@@ -45,13 +46,12 @@ def _env(pythonpath=None):
 
 
 def steamlab(*args, cwd, pythonpath=None):
-    exe = [sys.executable, "-c", "from steamlab.cli import main; main()"]
-    return subprocess.run(exe + list(args), cwd=cwd, capture_output=True, text=True, env=_env(pythonpath),
-                          timeout=900)
+    exe = [sys.executable, "-c", "from steamlab.cli.run import main; main()"]
+    return subprocess.run(exe + list(args), cwd=cwd, capture_output=True, text=True, env=_env(pythonpath), timeout=900)
 
 
 def collect_cli(sweep_dir, cwd):
-    exe = [sys.executable, "-c", "import sys; from steamlab.sweep import main; sys.exit(main())", str(sweep_dir)]
+    exe = [sys.executable, "-c", "import sys; from steamlab.cli.collect import main; sys.exit(main())", str(sweep_dir)]
     return subprocess.run(exe, cwd=cwd, capture_output=True, text=True, env=_env(), timeout=300)
 
 
@@ -66,9 +66,17 @@ def failing_sweep(tmp_path_factory):
     d = tmp_path_factory.mktemp("sweep")
     (d / "steamlab_probe.py").write_text(PROBE)
     sweep = d / "multirun"
-    r = steamlab("-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *TINY, "run.dt=0.1,0.05,0.025,-1",
-                 f"hydra.sweep.dir={sweep}", "+hydra.callbacks.threads._target_=steamlab_probe.ThreadProbe",
-                 cwd=d, pythonpath=d)
+    r = steamlab(
+        "-m",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        *TINY,
+        "run.dt=0.1,0.05,0.025,-1",
+        f"hydra.sweep.dir={sweep}",
+        "+hydra.callbacks.threads._target_=steamlab_probe.ThreadProbe",
+        cwd=d,
+        pythonpath=d,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return sweep
 
@@ -99,9 +107,24 @@ def test_collect_writes_summary_and_sweep_nc(failing_sweep, tmp_path):
 
     table = pd.read_csv(failing_sweep / "summary.csv")
     assert len(table) == 4
-    for col in ("job", "grid.shape", "run.steps", "run.progress", "run.dt", "status", "error", "steps_completed",
-                "max_speed", "steam_mass", "plume_asymmetry", "circulation_index", "nusselt", "seconds_total",
-                "steps_per_second", "median_seconds_step"):
+    for col in (
+        "job",
+        "grid.shape",
+        "run.steps",
+        "run.progress",
+        "run.dt",
+        "status",
+        "error",
+        "steps_completed",
+        "max_speed",
+        "steam_mass",
+        "plume_asymmetry",
+        "circulation_index",
+        "nusselt",
+        "seconds_total",
+        "steps_per_second",
+        "median_seconds_step",
+    ):
         assert col in table.columns, col
     table = table.set_index("job")
     assert list(table["status"]) == ["completed"] * 3 + ["failed"]
@@ -179,8 +202,12 @@ def test_experiment_runs_as_a_study(tmp_path):
 
 @pytest.mark.parametrize("multirun", [True, False])
 def test_unknown_experiment_fails_naming_it(tmp_path, multirun):
-    args = (["-m"] if multirun else []) + ["+experiment=does_not_exist", *TINY, f"hydra.sweep.dir={tmp_path / 's'}",
-                                           f"hydra.run.dir={tmp_path / 'r'}"]
+    args = (["-m"] if multirun else []) + [
+        "+experiment=does_not_exist",
+        *TINY,
+        f"hydra.sweep.dir={tmp_path / 's'}",
+        f"hydra.run.dir={tmp_path / 'r'}",
+    ]
     r = steamlab(*args, cwd=tmp_path)
     assert r.returncode != 0
     text = r.stderr + r.stdout
@@ -191,12 +218,20 @@ def test_unknown_experiment_fails_naming_it(tmp_path, multirun):
 
 def test_same_seed_is_bitwise_reproducible_under_joblib(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    r = steamlab("-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *TINY, "seed=0,0,1",
-                 f"hydra.sweep.dir={a}", cwd=tmp_path)
+    r = steamlab(
+        "-m",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        *TINY,
+        "seed=0,0,1",
+        f"hydra.sweep.dir={a}",
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     # one worker in the launcher's own process: the job runs on every core, not one
-    r = steamlab("-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=1", *TINY, "seed=0",
-                 f"hydra.sweep.dir={b}", cwd=tmp_path)
+    r = steamlab(
+        "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=1", *TINY, "seed=0", f"hydra.sweep.dir={b}", cwd=tmp_path
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     ref = load(a / "0" / "diagnostics.nc")
     names = [v for v in ref.variables if not v.startswith("seconds_")]

@@ -1,4 +1,5 @@
 """Semi-Lagrangian advection and the monotone cubic interpolant, against independent answers."""
+
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.ndimage import map_coordinates
 
 from steamlab.advection.semi_lagrangian import SemiLagrangian, SemiLagrangianParams
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
 from steamlab.kernels.cubic import monotone_cubic, sample_monotone_cubic
 
 INTERPS = ("linear", "monotone_cubic")
@@ -33,6 +34,7 @@ def bits(a):
 
 
 # ---------------------------------------------------------------- numpy twin
+
 
 def twin_sample(a, off, x, y, z, h):
     """Trilinear value of a (samples at offsets off, in cells) at physical points, clamped at the edges."""
@@ -90,6 +92,7 @@ def test_linear_velocity_matches_numpy_twin(backtrace):
 
 # ---------------------------------------------------------------- exact copies and constants
 
+
 @pytest.mark.parametrize("interpolation", INTERPS)
 @pytest.mark.parametrize("backtrace", BACKTRACES)
 def test_zero_dt_and_zero_velocity_copy_bit_for_bit(interpolation, backtrace):
@@ -132,6 +135,7 @@ def test_constant_field_stays_constant(interpolation, backtrace):
 
 
 # ---------------------------------------------------------------- monotone cubic, 1-D
+
 
 def hermite_unlimited(fm1, f0, f1, f2, t):
     """Catmull-Rom cubic Hermite (central-difference slopes), in the Hermite basis."""
@@ -183,6 +187,7 @@ def test_monotone_cubic_stays_within_the_interval(f, t):
 
 # ---------------------------------------------------------------- tricubic sampler
 
+
 def tricubic_reference(q, ox, oy, oz, x, y, z, h):
     """x then y then z passes of the limited cubic on the clamped 4x4x4 stencil."""
 
@@ -219,6 +224,7 @@ def test_tricubic_sampler_matches_tensor_product_reference(shape):
 
 
 # ---------------------------------------------------------------- bounds, translation, accuracy
+
 
 @pytest.mark.parametrize("interpolation", INTERPS)
 @pytest.mark.parametrize("backtrace", BACKTRACES)
@@ -307,6 +313,7 @@ def test_linear_converges_at_first_order_for_fixed_cfl():
 
 
 # ---------------------------------------------------------------- parameters
+
 
 def test_invalid_interpolation_names_the_allowed_ones():
     with pytest.raises(ValueError) as e:

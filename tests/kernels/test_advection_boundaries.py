@@ -7,6 +7,7 @@ flux-form scheme conserves the total in a closed box to round-off; through an op
 side the room's value comes in, so a field equal to it stays constant and a flow
 across the box replaces everything by it.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -14,8 +15,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
-from steamlab.registry import build, info, names
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build, info, names
 
 SEMI_LAGRANGIAN_FAMILY = ("semi_lagrangian", "maccormack", "bfecc")
 
@@ -62,7 +63,7 @@ def test_gaussian_crosses_the_seam(name):
     n = 48
     g = MacGrid(n, 4, 4, sides="periodic", top="wall")
     x = g.centres("x")
-    bump = lambda c: np.exp(-(((x - c + n / 2) % n - n / 2) / 4.0) ** 2)  # noqa: E731
+    bump = lambda c: np.exp(-((((x - c + n / 2) % n - n / 2) / 4.0) ** 2))  # noqa: E731
     u, v, w = g.zeros("u"), g.zeros("v"), g.zeros("w")
     u[...] = 1.0
 
@@ -104,7 +105,7 @@ def test_muscl_conserves_the_total_in_a_closed_periodic_box():
 @pytest.mark.parametrize("name", names("advection"))
 def test_every_scheme_declares_or_is_refused(name):
     """A scheme that does not declare periodic sides is refused by build_run with a clear message."""
-    from steamlab.simulation import check_boundaries
+    from steamlab.core.simulation import check_boundaries
 
     cls = info("advection", name).cls
     g = MacGrid(4, 4, 4, sides="periodic")

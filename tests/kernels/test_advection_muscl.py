@@ -1,11 +1,12 @@
 """advection=muscl: conservation, bounds, constants, convergence and the sub-step rule."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from steamlab.advection.muscl import Muscl, MusclParams
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
 from steamlab.pressure.fft import FftParams, FftSolver
 
 

@@ -1,10 +1,11 @@
 """Diagnostics against cases with known answers."""
+
 from __future__ import annotations
 
 import numpy as np
 
-from steamlab import diagnostics as dg
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.records import diagnostics as dg
 
 
 def test_steam_radius_uniform_centre_and_walls():
@@ -13,7 +14,7 @@ def test_steam_radius_uniform_centre_and_walls():
     assert abs(dg.steam_radius(uniform) - dg.UNIFORM_STEAM_RADIUS) < 1e-4
     assert abs(dg.UNIFORM_STEAM_RADIUS - 0.3826) < 1e-4
     centre = np.zeros((2, n, n))
-    centre[:, n // 2 - 2:n // 2 + 2, n // 2 - 2:n // 2 + 2] = 1.0
+    centre[:, n // 2 - 2 : n // 2 + 2, n // 2 - 2 : n // 2 + 2] = 1.0
     assert dg.steam_radius(centre) < 0.02
     walls = np.zeros((2, n, n))
     walls[:, :, :3] = walls[:, :, -3:] = 1.0
@@ -32,7 +33,7 @@ def test_plume_asymmetry_of_an_offset_blob():
 def test_circulation_index_roll_versus_plume():
     g = MacGrid(16, 16, 8)
     u, v = g.zeros("u"), g.zeros("v")
-    u[:4] = 1.0   # inflow below, return flow above: one domain-filling roll
+    u[:4] = 1.0  # inflow below, return flow above: one domain-filling roll
     u[4:] = -1.0
     u[:, :, 0] = u[:, :, -1] = 0.0
     assert dg.circulation_index(u, v) > 0.85

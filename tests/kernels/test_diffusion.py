@@ -1,9 +1,11 @@
 """Explicit (forward Euler) diffusion and diffusion=none, against independent answers."""
+
 import math
 
 import numpy as np
 import pytest
 
+from steamlab.core.grid import MacGrid
 from steamlab.diffusion.explicit import (
     DiffusionStabilityError,
     Explicit,
@@ -12,7 +14,6 @@ from steamlab.diffusion.explicit import (
     stability_limit,
 )
 from steamlab.diffusion.none import NoDiffusion, NoDiffusionParams
-from steamlab.grid import MacGrid
 
 
 def gaussian(grid, sigma, centre=None):

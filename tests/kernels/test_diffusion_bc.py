@@ -11,20 +11,20 @@
 - explicit and implicit agree; mass is conserved with periodic sides; open sides act on
   scalars as walls do.
 """
+
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
 import pytest
 
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build, names
 from steamlab.diffusion.bc import Boundary, Rules
 from steamlab.diffusion.explicit import Explicit, ExplicitParams
 from steamlab.diffusion.implicit import Implicit, ImplicitParams
 from steamlab.diffusion.none import NoDiffusion, NoDiffusionParams
-from steamlab.grid import MacGrid
-from steamlab.registry import build, names
 
 STAGGERED = {"c": None, "u": 2, "v": 1, "w": 0}
 AXIS_FACES = {2: (0, 1), 1: (2, 3), 0: (4, 5)}
@@ -154,9 +154,9 @@ def images_1d(x, x0, s2, L, kind, m=4):
     out = np.zeros_like(x)
     period = L if kind == "periodic" else 2 * L
     for n in range(-m, m + 1):
-        out += np.exp(-(x - x0 - n * period) ** 2 / (2 * s2))
+        out += np.exp(-((x - x0 - n * period) ** 2) / (2 * s2))
         if kind == "neumann":
-            out += np.exp(-(x + x0 - n * period) ** 2 / (2 * s2))
+            out += np.exp(-((x + x0 - n * period) ** 2) / (2 * s2))
     return out
 
 
@@ -204,12 +204,18 @@ def test_3d_heat_kernel_across_both_seams_with_mirror_images_in_z(scheme):
     (Lx, Ly, Lz), c0 = g.extent, (0.0, 0.0, 5.0)  # centred on the corner where both seams meet
 
     def field(s2):
-        return (images_1d(x, c0[0], s2, Lx, "periodic") * images_1d(y, c0[1], s2, Ly, "periodic")
-                * images_1d(z, c0[2], s2, Lz, "neumann"))
+        return (
+            images_1d(x, c0[0], s2, Lx, "periodic")
+            * images_1d(y, c0[1], s2, Ly, "periodic")
+            * images_1d(z, c0[2], s2, Lz, "neumann")
+        )
 
     s0, D, T = 9.0, 0.5, 8.0  # sigma from 3 to 4.1 cells: the images across both seams and the floor matter
-    d = (Explicit(ExplicitParams(), grid=g) if scheme == "explicit"
-         else Implicit(ImplicitParams(theta=0.5, tol=1e-12), grid=g))
+    d = (
+        Explicit(ExplicitParams(), grid=g)
+        if scheme == "explicit"
+        else Implicit(ImplicitParams(theta=0.5, tol=1e-12), grid=g)
+    )
     q0 = field(s0)
     q = run(d, g, q0, D, 0.25, 32)
     s2 = s0 + 2 * D * T
@@ -228,8 +234,7 @@ def test_mass_is_conserved_with_periodic_sides_and_a_variable_coefficient(scheme
     rng = np.random.default_rng(5)
     q = rng.random(g.shape)
     coeff = 0.05 + 0.2 * rng.random(g.shape)
-    d = (Explicit(ExplicitParams(), grid=g) if scheme == "explicit"
-         else Implicit(ImplicitParams(tol=1e-13), grid=g))
+    d = Explicit(ExplicitParams(), grid=g) if scheme == "explicit" else Implicit(ImplicitParams(tol=1e-13), grid=g)
     out = run(d, g, q, coeff, 0.4, 10)
     tol = 1e-13 if scheme == "explicit" else 1e-11
     assert abs(out.sum() - q.sum()) < tol * q.sum()
@@ -262,8 +267,11 @@ def linear_profile(g):
     return np.broadcast_to(PLATES["bottom"] + (PLATES["top"] - PLATES["bottom"]) * z / d, g.shape).copy()
 
 
-@pytest.mark.parametrize("d", [Explicit(ExplicitParams()), Implicit(ImplicitParams(tol=1e-14)),
-                               Implicit(ImplicitParams(theta=0.5, tol=1e-14))], ids=["explicit", "BE", "CN"])
+@pytest.mark.parametrize(
+    "d",
+    [Explicit(ExplicitParams()), Implicit(ImplicitParams(tol=1e-14)), Implicit(ImplicitParams(theta=0.5, tol=1e-14))],
+    ids=["explicit", "BE", "CN"],
+)
 def test_the_linear_conduction_profile_between_plates_is_steady(d):
     g = plate_grid()
     bc = Boundary.scalar(g, **PLATES)
@@ -352,7 +360,7 @@ def test_explicit_and_implicit_agree_on_viscosity_with_every_kind():
             ax = STAGGERED[loc]
             for arr in (a, b):
                 ends = np.moveaxis(arr, ax, 0)
-                kind = (top if loc == "w" else sides)
+                kind = top if loc == "w" else sides
                 if loc == "w" or kind == "wall":
                     assert not ends[0].any()
                 if kind == "wall":
@@ -382,12 +390,20 @@ def test_none_copies_any_location():
 
 
 def test_viscosity_in_the_stepper_is_off_at_nu_0_and_damps_when_on(compose):
-    from steamlab.config import ConfigError
-    from steamlab.simulation import build_run
+    from steamlab.core.config import ConfigError
+    from steamlab.core.simulation import build_run
 
-    base = ["grid.shape=[10,8,12]", "run.progress=false", "scene.terms.particles=false",
-            "scene.terms.confinement=false", "scene.terms.buoyancy=false", "scene.T_bottom=1.0",
-            "scene.T_bottom_noise=0", "grid.sides=periodic", "pressure=fft"]
+    base = [
+        "grid.shape=[10,8,12]",
+        "run.progress=false",
+        "scene.terms.particles=false",
+        "scene.terms.confinement=false",
+        "scene.terms.buoyancy=false",
+        "scene.T_bottom=1.0",
+        "scene.T_bottom_noise=0",
+        "grid.sides=periodic",
+        "pressure=fft",
+    ]
     energy, calls = {}, {}
     for nu, extra in ((0.0, []), (0.2, []), (0.2, ["scene.terms.viscosity=false"])):
         run = build_run(compose(base + [f"scene.nu={nu}"] + extra))
@@ -397,7 +413,7 @@ def test_viscosity_in_the_stepper_is_off_at_nu_0_and_damps_when_on(compose):
         assert st.nu == (0.0 if extra else nu)
         seen = []
         diffuse = st.diffusion.diffuse
-        st.diffusion.diffuse = lambda *a, **kw: (seen.append(kw.get("loc", "c")), diffuse(*a, **kw))[1]
+        st.diffusion.diffuse = lambda *a, **kw: (seen.append(kw.get("loc", "c")), diffuse(*a, **kw))[1]  # noqa: B023
         rng = np.random.default_rng(10)
         for a in (s.u, s.v, s.w):
             a[...] = rng.standard_normal(a.shape)

@@ -1,12 +1,13 @@
 """diffusion=implicit against the heat kernel, the explicit scheme, and its own invariants."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from steamlab.core.grid import MacGrid
 from steamlab.diffusion.explicit import Explicit, ExplicitParams
 from steamlab.diffusion.implicit import Implicit, ImplicitParams
-from steamlab.grid import MacGrid
 
 G = MacGrid(40, 36, 44)
 
@@ -41,8 +42,10 @@ def test_crank_nicolson_is_second_order_in_time_backward_euler_first():
     ref = run(Implicit(ImplicitParams(theta=0.5, tol=1e-13), grid=G), gaussian(s0), D, T / 96, 96)
     orders = {}
     for theta in (1.0, 0.5):
-        e = [np.abs(run(Implicit(ImplicitParams(theta=theta, tol=1e-13), grid=G), gaussian(s0), D, T / n, n)
-                    - ref).max() for n in (6, 12)]
+        e = [
+            np.abs(run(Implicit(ImplicitParams(theta=theta, tol=1e-13), grid=G), gaussian(s0), D, T / n, n) - ref).max()
+            for n in (6, 12)
+        ]
         orders[theta] = np.log2(e[0] / e[1])
     assert 0.8 < orders[1.0] < 1.3 and 1.7 < orders[0.5] < 2.4, orders
 
@@ -58,7 +61,7 @@ def test_unconditionally_stable_with_a_maximum_principle_and_variable_coefficien
     rng = np.random.default_rng(1)
     q = rng.random(G.shape)
     coeff = 0.5 + rng.random(G.shape)  # D_v = D_0 T-like, varying by a factor 3
-    dt = 100 * G.h ** 2 / (6 * coeff.max())  # 100 times the explicit limit
+    dt = 100 * G.h**2 / (6 * coeff.max())  # 100 times the explicit limit
     d = Implicit(ImplicitParams(tol=1e-12, max_iter=2000), grid=G)
     out = np.empty_like(q)
     st = d.diffuse(G, q, coeff, dt, out)

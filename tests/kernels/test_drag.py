@@ -1,11 +1,12 @@
 """Drag integrators (MODEL.md decision 1): exact relaxation, stiffness, beta != 1, forward Euler."""
+
 import numpy as np
 import pytest
 
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
 from steamlab.drag.explicit import ExplicitDrag, ExplicitDragParams
 from steamlab.drag.exponential import ExponentialDrag, ExponentialParams
-from steamlab.grid import MacGrid
-from steamlab.state import Droplets
 
 AIR = np.array([0.3, -0.2, 0.1])
 

@@ -1,9 +1,10 @@
 """Droplet deposit (stage 1), cell sort, and motion with top/water removal and side walls (stage 6)."""
+
 import numpy as np
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
 from steamlab.physics.droplets import DropletPhysics
-from steamlab.state import Droplets
 
 
 def setup(n=500, shape=(5, 4, 6), h=0.5, seed=0, capacity=None):

@@ -1,4 +1,5 @@
 """The fast paths written for speed give the same numbers as the general code they stand in for."""
+
 from __future__ import annotations
 
 import numba
@@ -6,7 +7,7 @@ import numpy as np
 import pytest
 
 from steamlab.advection.muscl import TINY, Muscl, MusclParams
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
 from steamlab.kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, departure
 from steamlab.kernels.interp import sample_linear, sample_velocity, velocity_clamped
 

@@ -1,4 +1,5 @@
 """Perlin improved noise and the emitter noise plugins."""
+
 import numpy as np
 import pytest
 
@@ -68,8 +69,12 @@ def test_sample_matches_the_raw_noise_and_speed_moves_the_pattern():
     out = np.empty_like(x)
     noise.sample(x, y, 2.0, out)
     ox, oy, oz = seed_offsets(3)
-    ref = np.array([[0.5 * (1 + improved_noise(xx / 5.0 + ox, yy / 5.0 + oy, oz + 0.3 * 2.0))
-                     for xx, yy in zip(rx, ry)] for rx, ry in zip(x, y)])
+    ref = np.array(
+        [
+            [0.5 * (1 + improved_noise(xx / 5.0 + ox, yy / 5.0 + oy, oz + 0.3 * 2.0)) for xx, yy in zip(rx, ry)]
+            for rx, ry in zip(x, y)
+        ]
+    )
     np.testing.assert_allclose(out, np.clip(ref, 0, 1), rtol=0, atol=1e-15)
     later = np.empty_like(x)
     noise.sample(x, y, 3.0, later)

@@ -1,4 +1,5 @@
 """fbm, white and animated noise: each against what defines it."""
+
 from __future__ import annotations
 
 import numpy as np

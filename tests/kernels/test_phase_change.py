@@ -1,11 +1,13 @@
 """Phase change (MODEL.md 2.8-2.9, decisions 5 and 6), saturation and the counter-based RNG."""
+
 import math
 
 import numba
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
 from steamlab.physics.droplets import DropletPhysics
 from steamlab.physics.rng import hash4, uniform
 from steamlab.physics.saturation import (
@@ -13,7 +15,6 @@ from steamlab.physics.saturation import (
     saturation_density,
     saturation_density_np,
 )
-from steamlab.state import Droplets
 
 SAT = dict(S_a=100.0, S_b=10.0, S_s=1.0)  # q_s(1) = 0.67, q_s(2) = 3.57: convex over Table 3.1's range
 
@@ -162,8 +163,9 @@ def test_extra_particle_drawn_with_probability_frac():
     for seed in range(40):
         d = Droplets(1000)
         qv = np.full(g.shape, 2.0 * (3 + frac) * pm)
-        st = run_once(g, np.ones(g.shape), qv, vel, d, alpha=0.5, dt=1.0, particle_mass=pm,
-                      S_a=0.0, S_b=1.0, S_s=1.0, seed=seed)[3]
+        st = run_once(
+            g, np.ones(g.shape), qv, vel, d, alpha=0.5, dt=1.0, particle_mass=pm, S_a=0.0, S_b=1.0, S_s=1.0, seed=seed
+        )[3]
         ups.append(st.spawned - 3 * g.ncells)
     p = np.sum(ups) / (40 * g.ncells)
     assert abs(p - frac) < 4 * math.sqrt(frac * (1 - frac) / (40 * g.ncells))
@@ -177,8 +179,9 @@ def test_spawned_mass_exact_for_whole_particles():
     d = Droplets(1000)
     vel = (g.zeros("u"), g.zeros("v"), g.zeros("w"))
     # S_a = 0: q_s = 0, C = 0.5 * 1.5 = 0.75 = 3 particles of 0.25 per cell, exactly
-    _, steam, _, st = run_once(g, T, qv, vel, d, alpha=0.5, dt=1.0, particle_mass=0.25, Q=2.0,
-                               S_a=0.0, S_b=1.0, S_s=1.0)
+    _, steam, _, st = run_once(
+        g, T, qv, vel, d, alpha=0.5, dt=1.0, particle_mass=0.25, Q=2.0, S_a=0.0, S_b=1.0, S_s=1.0
+    )
     assert st.spawned == 3 * g.ncells and st.condensed_mass == 0.75 * g.ncells
     assert np.all(qv == 0.75) and np.all(steam == 0.75) and np.all(T == 1.5 + 2.0 * 0.75)
 
@@ -251,8 +254,12 @@ def test_requires_deposit_first_and_validates():
     ph = physics(g, d)
     with pytest.raises(RuntimeError, match="deposit"):
         ph.phase_change(T, qv, g.zeros(), *vel, 0.1, 0)
-    for key, kw in [("scene.particle_mass", dict(particle_mass=0.0)), ("scene.alpha", dict(alpha=-1.0)),
-                    ("scene.S_a", dict(S_a=-1.0, S_b=1.0, S_s=1.0)), ("seed", dict(seed=-3))]:
+    for key, kw in [
+        ("scene.particle_mass", dict(particle_mass=0.0)),
+        ("scene.alpha", dict(alpha=-1.0)),
+        ("scene.S_a", dict(S_a=-1.0, S_b=1.0, S_s=1.0)),
+        ("seed", dict(seed=-3)),
+    ]:
         with pytest.raises(ValueError, match=key):
             physics(g, d, **kw)
 
@@ -271,7 +278,7 @@ def test_mixing_line_supersaturation():
 
 
 def test_rng_is_splitmix_and_uniform():
-    M = 2 ** 64 - 1
+    M = 2**64 - 1
 
     def mix(z):
         z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & M
@@ -285,9 +292,9 @@ def test_rng_is_splitmix_and_uniform():
             h = mix(((h ^ x) + G) & M)
         return h
 
-    for args in [(0, 0, 0, 0), (12345, 67, 8910, 3), (2 ** 62, 5, 7, 9)]:
+    for args in [(0, 0, 0, 0), (12345, 67, 8910, 3), (2**62, 5, 7, 9)]:
         assert int(hash4(*args)) == ref(*args)
-        assert uniform(*args) == (ref(*args) >> 11) / 2 ** 53
+        assert uniform(*args) == (ref(*args) >> 11) / 2**53
     draws = np.array([uniform(3, 4, c, k) for c in range(2000) for k in range(5)])
     assert draws.min() >= 0 and draws.max() < 1
     assert abs(draws.mean() - 0.5) < 4 * math.sqrt(1 / 12 / draws.size)

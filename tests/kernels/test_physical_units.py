@@ -1,6 +1,7 @@
 """The physical-units preset (scene=physical): water's saturation density against IAPWS-95,
 droplets settling at Stokes' speed, and the scene's coefficients from the properties of air
 and water."""
+
 from __future__ import annotations
 
 import math
@@ -8,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from steamlab.config import ConfigError, validate
+from steamlab.core.config import ConfigError, validate
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
 from steamlab.drag.exponential import ExponentialDrag, ExponentialParams
-from steamlab.grid import MacGrid
 from steamlab.physics import units
 from steamlab.physics.saturation import buck_density, buck_pressure, saturation_density_np
-from steamlab.state import Droplets
 
 
 @pytest.mark.parametrize("T_c, reference", [(20.0, 17.3e-3), (100.0, 0.598)])
@@ -95,10 +96,18 @@ def test_buck_refuses_temperatures_that_are_not_kelvin(compose):
 def test_a_physical_run_makes_steam_and_keeps_its_budget(compose, tmp_path):
     import xarray as xr
 
-    from steamlab.simulation import run_simulation
+    from steamlab.core.simulation import run_simulation
 
-    cfg = compose(["scene=physical", "grid.shape=[16,16,20]", "run.steps=150", "render=none",
-                   "run.progress=false", "output.fields_every=0"])
+    cfg = compose(
+        [
+            "scene=physical",
+            "grid.shape=[16,16,20]",
+            "run.steps=150",
+            "render=none",
+            "run.progress=false",
+            "output.fields_every=0",
+        ]
+    )
     run_simulation(cfg, tmp_path)
     with xr.open_dataset(tmp_path / "diagnostics.nc") as ds:
         assert ds["particle_count"].values[-1] > 0 and ds["steam_mass"].values[-1] > 0
@@ -107,8 +116,12 @@ def test_a_physical_run_makes_steam_and_keeps_its_budget(compose, tmp_path):
         assert 0.05 < v.max() < 2.0, v.max()  # a 40 K warmer surface drives a plume of tenths of m/s
         T = ds["temperature_mean"].values
         assert 293.0 < T.min() and T.max() < 334.0
-        assert (ds["steam_mass"].units, ds["max_speed"].units, ds["temperature_mean"].units, ds["time"].units) == \
-            ("kg", "m s-1", "K", "s")
+        assert (ds["steam_mass"].units, ds["max_speed"].units, ds["temperature_mean"].units, ds["time"].units) == (
+            "kg",
+            "m s-1",
+            "K",
+            "s",
+        )
     with xr.open_dataset(tmp_path / "fields.nc") as f:
         assert (f["x_c"].units, f["vapor"].units, f["w"].units, f["temperature"].units) == ("m", "kg m-3", "m s-1", "K")
         assert float(f["x_c"][1] - f["x_c"][0]) == pytest.approx(0.01)

@@ -1,4 +1,5 @@
 """Pressure projection (pressure=iccg) and the MAC kernels, against independent numpy/scipy answers."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -9,7 +10,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
 from steamlab.kernels.mac import (
     divergence,
     divergence_max,
@@ -26,7 +27,6 @@ from steamlab.pressure.iccg import (
     ic0_factor,
     solve_poisson,
 )
-
 
 # ---------------------------------------------------------------- numpy / scipy twins
 
@@ -326,7 +326,10 @@ def test_float32_fields():
 def test_params_validation_and_registration():
     assert IccgSolver.plugin_kind == "pressure" and IccgSolver.plugin_name == "iccg"
     assert {f.name: f.default for f in dataclasses.fields(IccgParams)} == {
-        "name": "iccg", "tol": 1e-6, "max_iter": 1000, "warm_start": True,
+        "name": "iccg",
+        "tol": 1e-6,
+        "max_iter": 1000,
+        "warm_start": True,
     }
     with pytest.raises(ValueError, match="pressure.tol"):
         solver(tol=0.0)

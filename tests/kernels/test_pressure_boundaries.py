@@ -1,10 +1,11 @@
 """Every pressure solver on every boundary kind it declares: the projection against a dense solve.
 
 The dense reference assembles A = -h^2 lap_h cell by cell from the boundary rules of
-steamlab.grid (a periodic side couples to the far cell, an open side or top adds a
+steamlab.core.grid (a periodic side couples to the far cell, an open side or top adds a
 p = 0 ghost, a wall adds nothing) independently of the kernels, and solves it with
 numpy (least squares with zero mean for a closed box).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -13,9 +14,9 @@ import itertools
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build, info, names
 from steamlab.kernels.mac import divergence_max, enforce_boundaries, laplacian_apply_bc, scaled_divergence
-from steamlab.registry import build, info, names
 
 
 def dense_operator(g: MacGrid) -> np.ndarray:

@@ -1,4 +1,5 @@
 """The exact solver pressure=fft against the iterative ICCG and the algebra it rests on."""
+
 from __future__ import annotations
 
 import types
@@ -6,7 +7,7 @@ import types
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
 from steamlab.kernels.mac import divergence_max
 from steamlab.pressure.fft import FftParams, FftSolver, cosine_matrix
 from steamlab.pressure.iccg import IccgParams, IccgSolver
@@ -42,7 +43,9 @@ def test_fft_matches_iccg_and_leaves_round_off_divergence(shape, rho):
 
 def test_fft_refuses_other_boundaries_clearly():
     fake = types.SimpleNamespace(sides="slip", top="open", nx=4, ny=4, nz=4)
-    with pytest.raises(ValueError, match="pressure=fft has no transform.*sides=.slip.*handles sides wall, periodic, open"):
+    with pytest.raises(
+        ValueError, match="pressure=fft has no transform.*sides=.slip.*handles sides wall, periodic, open"
+    ):
         FftSolver(FftParams(), grid=fake)
 
 
@@ -71,7 +74,7 @@ def test_axis_transform_diagonalises_the_1d_operator(code, n):
 @pytest.mark.parametrize("sides", ["wall", "periodic", "open"])
 def test_blas_transform_matches_the_loop_twin(sides):
     """The solver's BLAS transforms equal the plain numba loops (forward and inverse), and invert each other."""
-    from steamlab.grid import MacGrid
+    from steamlab.core.grid import MacGrid
     from steamlab.pressure.fft import _transform_xy
 
     g = MacGrid(7, 5, 4, sides=sides)

@@ -1,5 +1,6 @@
 """pressure=jacobi, sor and mgpcg: their kernels against independent answers, the projection for
 every boundary kind, determinism, agreement with the exact solver, and convergence at 64^3."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -10,15 +11,34 @@ import numba
 import numpy as np
 import pytest
 
-from steamlab.grid import OPEN, PERIODIC, WALL, MacGrid
-from steamlab.kernels.mac import (divergence_max, enforce_boundaries, laplacian_apply_bc, laplacian_diagonal_bc,
-                                  scaled_divergence)
+from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
+from steamlab.core.registry import build, info
+from steamlab.kernels.mac import (
+    divergence_max,
+    enforce_boundaries,
+    laplacian_apply_bc,
+    laplacian_diagonal_bc,
+    scaled_divergence,
+)
 from steamlab.pressure.jacobi import JacobiParams, JacobiSolver, neighbour_cell, neighbour_row, residual_bc
-from steamlab.pressure.mgpcg import (MgpcgParams, MgpcgSolver, _MgWorkspace, dense_matrix, level_shapes,
-                                     prolong_add, restrict)
-from steamlab.pressure.sor import (SorParams, SorSolver, axis_eigenvalues, axis_matrix, grid_axes, optimal_omega,
-                                   smallest_eigenvalue)
-from steamlab.registry import build, info
+from steamlab.pressure.mgpcg import (
+    MgpcgParams,
+    MgpcgSolver,
+    _MgWorkspace,
+    dense_matrix,
+    level_shapes,
+    prolong_add,
+    restrict,
+)
+from steamlab.pressure.sor import (
+    SorParams,
+    SorSolver,
+    axis_eigenvalues,
+    axis_matrix,
+    grid_axes,
+    optimal_omega,
+    smallest_eigenvalue,
+)
 
 NEW = ("jacobi", "sor", "mgpcg")
 KINDS = [(s, t) for s in ("wall", "periodic", "open") for t in ("open", "wall")]
@@ -106,8 +126,9 @@ def test_neighbour_sums_and_residual_match_the_operator(shape, sides, top):
 @pytest.mark.parametrize("lo, hi", [(WALL, WALL), (PERIODIC, PERIODIC), (OPEN, OPEN), (WALL, OPEN)])
 @pytest.mark.parametrize("n", [1, 2, 3, 8, 13])
 def test_axis_eigenvalues_closed_forms(n, lo, hi):
-    np.testing.assert_allclose(axis_eigenvalues(n, lo, hi), np.linalg.eigvalsh(axis_matrix(n, lo, hi)),
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        axis_eigenvalues(n, lo, hi), np.linalg.eigvalsh(axis_matrix(n, lo, hi)), rtol=0, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("sides, top", KINDS, ids=KIND_IDS)
@@ -164,6 +185,7 @@ def test_restriction_is_the_scaled_transpose_of_prolongation(shape, sides, top):
     out = np.zeros(coarse)
     restrict(r, out, t1, t2, 0.5, bx, by, bt)
     np.testing.assert_allclose(out.ravel(), 0.5 * p_mat.T @ r.ravel(), rtol=0, atol=1e-13)
+
     # trilinear, per axis 3/4 parent + 1/4 neighbour: P keeps constants except next to an open
     # side or top, where the neighbour is the ghost 0
     def ends(n, lo_open, hi_open):
@@ -171,9 +193,13 @@ def test_restriction_is_the_scaled_transpose_of_prolongation(shape, sides, top):
         f[0] *= 0.75 if lo_open else 1.0
         f[-1] *= 0.75 if hi_open else 1.0
         return f
+
     side_open = sides == "open"
-    expected = (ends(fine[0], False, top == "open")[:, None, None] * ends(fine[1], side_open, side_open)[None, :, None]
-                * ends(fine[2], side_open, side_open)[None, None, :])
+    expected = (
+        ends(fine[0], False, top == "open")[:, None, None]
+        * ends(fine[1], side_open, side_open)[None, :, None]
+        * ends(fine[2], side_open, side_open)[None, None, :]
+    )
     np.testing.assert_allclose(p_mat.sum(axis=1).reshape(fine), expected, rtol=0, atol=1e-14)
     assert np.count_nonzero(p_mat, axis=1).max() <= 8
     # x += P e adds
@@ -282,8 +308,11 @@ def test_thread_count_does_not_change_results(name):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs at least 2 numba threads")
     # above SERIAL_CELLS, so that the parallel drivers run; jacobi and sor stop at the cap
-    grids = [MacGrid(20, 18, 22, h=0.5), MacGrid(21, 17, 24, sides="periodic", top="wall"),
-             MacGrid(24, 24, 24, sides="open")]
+    grids = [
+        MacGrid(20, 18, 22, h=0.5),
+        MacGrid(21, 17, 24, sides="periodic", top="wall"),
+        MacGrid(24, 24, 24, sides="open"),
+    ]
     before = numba.get_num_threads()
     try:
         for g in grids:
@@ -304,7 +333,9 @@ def test_thread_count_does_not_change_results(name):
 
 @pytest.mark.parametrize("sides, top", KINDS, ids=KIND_IDS)
 def test_serial_and_parallel_drivers_agree_bitwise(sides, top):
-    from steamlab.pressure import jacobi as jm, mgpcg as mm, sor as sm
+    from steamlab.pressure import jacobi as jm
+    from steamlab.pressure import mgpcg as mm
+    from steamlab.pressure import sor as sm
 
     g = MacGrid(9, 7, 10, sides=sides, top=top)
     bx, by, bt = g.codes
@@ -415,7 +446,8 @@ def test_jacobi_results_do_not_depend_on_check_every():
     for every in (1, 7, 500):
         p = g.zeros()
         st = solver("jacobi", tol=1e-14, max_iter=300, check_every=every).project(
-            g, u0.copy(), v0.copy(), w0.copy(), 0.1, 1.0, p)
+            g, u0.copy(), v0.copy(), w0.copy(), 0.1, 1.0, p
+        )
         assert st.iterations == 300 and not st.converged
         ps.append((p, st.residual))
     for p, res in ps[1:]:
@@ -445,13 +477,24 @@ def test_params_validation_and_registration(name):
     assert cls.SIDES == ("wall", "periodic", "open") and cls.TOPS == ("open", "wall")
     defaults = {f.name: f.default for f in dataclasses.fields(info("pressure", name).params)}
     assert defaults["tol"] == 1e-6 and defaults["warm_start"] is True
-    bad = [("tol", 0.0, "pressure.tol"), ("tol", float("nan"), "pressure.tol"), ("max_iter", 0, "pressure.max_iter"),
-           ("max_iter", 2.5, "pressure.max_iter"), ("warm_start", "yes", "pressure.warm_start")]
+    bad = [
+        ("tol", 0.0, "pressure.tol"),
+        ("tol", float("nan"), "pressure.tol"),
+        ("max_iter", 0, "pressure.max_iter"),
+        ("max_iter", 2.5, "pressure.max_iter"),
+        ("warm_start", "yes", "pressure.warm_start"),
+    ]
     bad += {
-        "jacobi": [("omega", 0.0, "pressure.omega"), ("omega", 1.5, "pressure.omega"),
-                   ("check_every", 0, "pressure.check_every")],
-        "sor": [("omega", 2.0, "pressure.omega"), ("omega", -0.1, "pressure.omega"),
-                ("check_every", 0, "pressure.check_every")],
+        "jacobi": [
+            ("omega", 0.0, "pressure.omega"),
+            ("omega", 1.5, "pressure.omega"),
+            ("check_every", 0, "pressure.check_every"),
+        ],
+        "sor": [
+            ("omega", 2.0, "pressure.omega"),
+            ("omega", -0.1, "pressure.omega"),
+            ("check_every", 0, "pressure.check_every"),
+        ],
         "mgpcg": [("smoothing", 0, "pressure.smoothing"), ("coarse_sweeps", 0, "pressure.coarse_sweeps")],
     }[name]
     for key, value, match in bad:

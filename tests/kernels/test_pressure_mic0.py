@@ -1,12 +1,13 @@
 """pressure=mic0: the same projection as iccg with fewer iterations that grow more slowly."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build
 from steamlab.kernels.mac import divergence_max
-from steamlab.registry import build
 
 
 def project(name, n, seed=0):

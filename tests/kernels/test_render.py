@@ -1,4 +1,5 @@
 """The ray caster (render=raycast): Beer-Lambert, the phase function, the light volume, splatting, determinism."""
+
 import math
 
 import numba
@@ -6,10 +7,16 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from steamlab.grid import MacGrid
-from steamlab.render.raycast import (Raycast, RaycastParams, henyey_greenstein, light_transmittance, march_ray,
-                                     splat_droplets)
-from steamlab.state import Droplets
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
+from steamlab.render.raycast import (
+    Raycast,
+    RaycastParams,
+    henyey_greenstein,
+    light_transmittance,
+    march_ray,
+    splat_droplets,
+)
 
 DARK = dict(light=[0.0, 0.0, 0.0], ambient=[0.0, 0.0, 0.0])
 
@@ -33,7 +40,7 @@ def blob(grid, centre, radius, peak):
     """A Gaussian puff of density (centre and radius in grid length units)."""
     z, y, x = np.meshgrid(grid.centres("z"), grid.centres("y"), grid.centres("x"), indexing="ij")
     r2 = (x - centre[0]) ** 2 + (y - centre[1]) ** 2 + (z - centre[2]) ** 2
-    return peak * np.exp(-r2 / (2.0 * radius ** 2))
+    return peak * np.exp(-r2 / (2.0 * radius**2))
 
 
 @pytest.mark.parametrize("g", [0.0, 0.5, 0.85, -0.3])
@@ -54,8 +61,28 @@ def test_beer_lambert_single_ray_through_a_slab(rho, h):
     bg = (0.3, 0.5, 0.7)
     zero3 = np.zeros(3)
     box = np.array([0.0, 8 * h, 0.0, 8 * h, 0.0, 16 * h])
-    r, g, b, T = march_ray(d, np.ones(grid.shape), h, box, 4.1 * h, 3.7 * h, -1.0, 0.0, 0.0, 1.0,
-                           np.array([0.0, 0.0, 1.0]), zero3, zero3, zero3, 0.85, sigma, 0.99, 0.5, 0.0, *bg)
+    r, g, b, T = march_ray(
+        d,
+        np.ones(grid.shape),
+        h,
+        box,
+        4.1 * h,
+        3.7 * h,
+        -1.0,
+        0.0,
+        0.0,
+        1.0,
+        np.array([0.0, 0.0, 1.0]),
+        zero3,
+        zero3,
+        zero3,
+        0.85,
+        sigma,
+        0.99,
+        0.5,
+        0.0,
+        *bg,
+    )
     expected = math.exp(-sigma * rho * layers * h)
     assert T == pytest.approx(expected, rel=1e-2)
     np.testing.assert_allclose([r, g, b], np.array(bg) * expected, rtol=1e-2)
@@ -66,8 +93,16 @@ def test_beer_lambert_through_the_camera(rho):
     """A distant camera below the floor with a tiny field of view looks straight up through the slab."""
     grid = MacGrid(8, 8, 16)
     d = slab(grid, 2, 5, 8, rho)
-    p = RaycastParams(width=3, height=3, camera=[0.5, 0.5, -30.0], target=[0.5, 0.5, 0.5], fov=0.5, step=0.5,
-                      min_transmittance=0.0, **DARK)
+    p = RaycastParams(
+        width=3,
+        height=3,
+        camera=[0.5, 0.5, -30.0],
+        target=[0.5, 0.5, 0.5],
+        fov=0.5,
+        step=0.5,
+        min_transmittance=0.0,
+        **DARK,
+    )
     rc = Raycast(p, grid=grid)
     L = rc.render_linear(grid, d)
     expected = math.exp(-rc.extinction * rho * 4 * grid.h)
@@ -127,8 +162,15 @@ def test_blob_is_brighter_on_the_side_of_the_light(side):
     """The default camera looks along +y with +x to the right: light_dir x < 0 lights the image's left."""
     grid = MacGrid(24, 24, 24)
     d = blob(grid, (12, 12, 12), 3.5, 1.0)
-    p = RaycastParams(width=64, height=64, light_dir=[side, 0.0, 0.2], ambient=[0.0, 0.0, 0.0],
-                      background_top=[0.0, 0.0, 0.0], background_bottom=[0.0, 0.0, 0.0], water=[0.0, 0.0, 0.0])
+    p = RaycastParams(
+        width=64,
+        height=64,
+        light_dir=[side, 0.0, 0.2],
+        ambient=[0.0, 0.0, 0.0],
+        background_top=[0.0, 0.0, 0.0],
+        background_bottom=[0.0, 0.0, 0.0],
+        water=[0.0, 0.0, 0.0],
+    )
     rc = Raycast(p, grid=grid)
     L = rc.render_linear(grid, d)
     lum = L @ np.array([0.2126, 0.7152, 0.0722])
@@ -198,7 +240,7 @@ def test_droplet_splat_conserves_mass():
     fine = rc.splat(grid, drops)
     assert fine.shape == (18, 12, 15)
     hf = grid.h / 3
-    assert fine.sum() * hf ** 3 == pytest.approx(drops.m[:1500].sum(), rel=1e-12)
+    assert fine.sum() * hf**3 == pytest.approx(drops.m[:1500].sum(), rel=1e-12)
     assert fine.min() >= 0.0
     image = rc.render(grid, grid.zeros(), drops)
     assert image.shape == (16, 16, 3)
@@ -209,16 +251,33 @@ def test_a_droplet_at_a_fine_cell_centre_fills_that_cell():
     h = 0.25
     x, y, z, m = (np.array([v]) for v in ((5 + 0.5) * h, (2 + 0.5) * h, (1 + 0.5) * h, 0.003))
     splat_droplets(x, y, z, m, 1, h, out)
-    assert out[1, 2, 5] == pytest.approx(0.003 / h ** 3, rel=1e-14)
+    assert out[1, 2, 5] == pytest.approx(0.003 / h**3, rel=1e-14)
     assert np.count_nonzero(out) == 1
 
 
-@pytest.mark.parametrize("key, value", [
-    ("width", 0), ("height", 9000), ("width", 1.5), ("fov", 0.0), ("fov", 180.0), ("g", 1.0), ("g", -1.0),
-    ("extinction", -1.0), ("albedo", 1.2), ("step", 0.0), ("upsample", 0), ("camera", [0.5, 0.5]),
-    ("light_dir", [0.0, 0.0, 0.0]), ("light", [1.0, -1.0, 0.0]), ("gamma", 0.0), ("exposure", -1.0),
-    ("min_transmittance", 1.0), ("water", [0.1, 0.1, 0.1, 0.1]),
-])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("width", 0),
+        ("height", 9000),
+        ("width", 1.5),
+        ("fov", 0.0),
+        ("fov", 180.0),
+        ("g", 1.0),
+        ("g", -1.0),
+        ("extinction", -1.0),
+        ("albedo", 1.2),
+        ("step", 0.0),
+        ("upsample", 0),
+        ("camera", [0.5, 0.5]),
+        ("light_dir", [0.0, 0.0, 0.0]),
+        ("light", [1.0, -1.0, 0.0]),
+        ("gamma", 0.0),
+        ("exposure", -1.0),
+        ("min_transmittance", 1.0),
+        ("water", [0.1, 0.1, 0.1, 0.1]),
+    ],
+)
 def test_invalid_parameters_name_the_key(key, value):
     with pytest.raises(ValueError, match=rf"render\.{key}"):
         Raycast(RaycastParams(**{key: value}))

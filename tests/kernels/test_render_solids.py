@@ -6,12 +6,13 @@ steamlab/render/raycast.py): a pinhole camera at ``camera`` x extent looking at
 solid_color / pi * (light * T_light * max(n . l, 0) + ambient / 4); steam in front
 attenuates it by exp(-sigma * rho * L).
 """
+
 import math
 
 import numpy as np
 import pytest
 
-from steamlab.grid import MacGrid
+from steamlab.core.grid import MacGrid
 from steamlab.render.raycast import Raycast, RaycastParams, solid_bounds, solid_hit
 
 LIGHT_DIR = np.array([0.3, -0.5, 0.8])  # toward the sun: lights the y-minus, x-plus and top faces
@@ -72,8 +73,15 @@ def slab_entry(o, d, box, grow=0.0):
 def test_box_face_seen_head_on_has_the_lambertian_radiance(upsample):
     """Camera on the -y side looking along +y at the box's y-minus face, no steam (T = T_light = 1)."""
     grid, solid = box_grid()
-    p = RaycastParams(width=41, height=41, camera=[0.5, -1.0, 0.1875], target=[0.5, 0.5, 0.1875], fov=40.0,
-                      light_dir=list(LIGHT_DIR), upsample=upsample)
+    p = RaycastParams(
+        width=41,
+        height=41,
+        camera=[0.5, -1.0, 0.1875],
+        target=[0.5, 0.5, 0.1875],
+        fov=40.0,
+        light_dir=list(LIGHT_DIR),
+        upsample=upsample,
+    )
     density = np.zeros(tuple(n * upsample for n in grid.shape))  # the render grid: solids stay on grid cells
     plain = Raycast(p, grid=grid).render_linear(grid, density).copy()
     rc = Raycast(p, grid=grid, solid=solid)
@@ -95,8 +103,9 @@ def test_box_face_seen_head_on_has_the_lambertian_radiance(upsample):
 def test_box_seen_obliquely_shows_three_faces_and_the_misses_are_unchanged():
     """From (-x, -y, above) the x-minus, y-minus and top faces are seen, each with its own n . l."""
     grid, solid = box_grid()
-    p = RaycastParams(width=64, height=48, camera=[0.05, -0.4, 0.7], target=[0.5, 0.5, 0.2], fov=50.0,
-                      light_dir=list(LIGHT_DIR))
+    p = RaycastParams(
+        width=64, height=48, camera=[0.05, -0.4, 0.7], target=[0.5, 0.5, 0.2], fov=50.0, light_dir=list(LIGHT_DIR)
+    )
     density = grid.zeros()
     plain = Raycast(p, grid=grid).render_linear(grid, density).copy()
     L = Raycast(p, grid=grid, solid=solid).render_linear(grid, density)
@@ -121,8 +130,14 @@ def test_hit_distance_is_the_face_plane_and_a_top_face_gets_l_z():
     t, axis = solid_hit(solid, box, 1.0, 6.0, -12.0, 2.25, 0.0, 1.0, 0.0)
     assert (t, axis) == (16.0, 1)
     # an oblique camera above the box: its centre ray enters the top face z = 4 at the target
-    p = RaycastParams(width=31, height=31, camera=[0.15, -0.3, 0.9], target=[0.55, 0.45, 4.0 / 12.0], fov=30.0,
-                      light_dir=list(LIGHT_DIR))
+    p = RaycastParams(
+        width=31,
+        height=31,
+        camera=[0.15, -0.3, 0.9],
+        target=[0.55, 0.45, 4.0 / 12.0],
+        fov=30.0,
+        light_dir=list(LIGHT_DIR),
+    )
     ext = np.array(grid.extent)
     cam = np.array(p.camera) * ext
     d = np.array(p.target) * ext - cam
@@ -226,8 +241,17 @@ def test_steam_in_front_attenuates_the_face_by_beer_lambert():
     rho, sigma = 0.1, 2.0
     steam = np.full(grid.shape, rho)
     for camera, target in (([0.5, -1.0, 0.1875], [0.5, 0.5, 0.1875]), ([0.9, -0.4, 0.8], [0.4, 0.34, 0.2])):
-        p = RaycastParams(width=21, height=21, camera=camera, target=target, fov=20.0, albedo=0.0,
-                          extinction=sigma, light=[0.0, 0.0, 0.0], min_transmittance=0.0)
+        p = RaycastParams(
+            width=21,
+            height=21,
+            camera=camera,
+            target=target,
+            fov=20.0,
+            albedo=0.0,
+            extinction=sigma,
+            light=[0.0, 0.0, 0.0],
+            min_transmittance=0.0,
+        )
         ext = np.array(grid.extent)
         cam = np.array(camera) * ext
         d = np.array(target) * ext - cam
@@ -251,8 +275,15 @@ def test_steam_shadow_on_a_top_face():
     rho, sigma = 0.15, 3.0
     steam = grid.zeros()
     steam[7:9, 4:8, 4:8] = rho
-    p = RaycastParams(width=21, height=21, camera=[0.5, -0.5, 0.52], target=[0.5, 0.5, 4.0 / 12.0], fov=20.0,
-                      light_dir=[0.0, 0.0, 1.0], extinction=sigma)
+    p = RaycastParams(
+        width=21,
+        height=21,
+        camera=[0.5, -0.5, 0.52],
+        target=[0.5, 0.5, 4.0 / 12.0],
+        fov=20.0,
+        light_dir=[0.0, 0.0, 1.0],
+        extinction=sigma,
+    )
     rc = Raycast(p, grid=grid, solid=solid)
     L = rc.render_linear(grid, steam)
     assert rc.transmittance[10, 10] == 1.0  # no steam on the way

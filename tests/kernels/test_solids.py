@@ -10,6 +10,7 @@
 - droplets stopped at solids (never inside one, no tunnelling, untouched away from them);
 - the emitter's water mask and build_solids' error messages.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -22,9 +23,10 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import spsolve
 
+from steamlab.core.grid import MacGrid
+from steamlab.core.state import Droplets
 from steamlab.diffusion.bc import RulesCache, apply_stencil
 from steamlab.diffusion.explicit import Explicit, ExplicitParams
-from steamlab.grid import MacGrid
 from steamlab.kernels.mac import divergence
 from steamlab.noise.white import White, WhiteParams
 from steamlab.physics.droplets import DropletPhysics
@@ -32,7 +34,6 @@ from steamlab.physics.emitter import Emitter
 from steamlab.physics.solids import Solids, SolidsError, build_solids, max_closed_face_speed
 from steamlab.pressure.iccg import IccgParams, IccgSolver
 from steamlab.pressure.masked_iccg import MaskedIccg, MaskedIccgParams
-from steamlab.state import Droplets
 
 BOUNDARIES = list(itertools.product(("wall", "periodic", "open"), ("open", "wall")))
 BC_IDS = [f"{s}-{t}" for s, t in BOUNDARIES]
@@ -402,9 +403,9 @@ def test_uniform_flow_past_a_block_conserves_flux_through_every_plane():
     assert not v[:, :-1][s].any() and not v[:, 1:][s].any()
     assert not w[:-1][s].any() and not w[1:][s].any()
     # the flux through every x-plane is the same; none net through any y- or z-plane
-    fx = u.sum(axis=(0, 1)) * g.h ** 2
-    assert np.ptp(fx) < 1e-10 * U * g.ny * g.nz * g.h ** 2
-    assert 0.0 < fx[0] < U * g.ny * g.nz * g.h ** 2  # the block holds the flow back
+    fx = u.sum(axis=(0, 1)) * g.h**2
+    assert np.ptp(fx) < 1e-10 * U * g.ny * g.nz * g.h**2
+    assert 0.0 < fx[0] < U * g.ny * g.nz * g.h**2  # the block holds the flow back
     assert np.abs(v.sum(axis=(0, 2))).max() < 1e-10
     assert np.abs(w.sum(axis=(1, 2))).max() < 1e-10
     # the mirror symmetry of the geometry is the flow's
@@ -495,13 +496,13 @@ def test_no_solids_is_the_unmasked_path(sides, top, coeff_kind):
     coeff = 0.2 if coeff_kind == "float" else coefficient(g, 2, 0.05, 0.2)
     dt = 0.6
     d_max = 0.2 if coeff_kind == "float" else coeff.max()
-    n_sub = math.ceil(dt / (0.9 * g.h ** 2 / (6.0 * d_max)))
+    n_sub = math.ceil(dt / (0.9 * g.h**2 / (6.0 * d_max)))
     assert n_sub > 1
     # the unmasked path by hand: the default rules' stencil, sub-step by sub-step
     rules = RulesCache().get(g, None, "c", g.shape)
     ref = q.copy()
     tmp = g.zeros()
-    lam = (dt / n_sub) / g.h ** 2
+    lam = (dt / n_sub) / g.h**2
     for _ in range(n_sub):
         apply_stencil(rules, ref, coeff, lam, lam, tmp)
         ref, tmp = tmp, ref
@@ -529,7 +530,7 @@ def test_one_dimensional_diffusion_between_two_solid_walls(h, coeff_kind):
     d1 = rng.uniform(0.05, 0.2, nx) if coeff_kind == "array" else np.full(nx, 0.2)
     coeff = np.broadcast_to(d1, g.shape).copy() if coeff_kind == "array" else 0.2
     dt = 0.5 * h * h / (6.0 * d1.max())
-    lam = dt / h ** 2
+    lam = dt / h**2
     ref = q1.copy()
     x = np.broadcast_to(q1, g.shape).copy()
     out = g.zeros()
@@ -569,8 +570,7 @@ def droplet_scene(sides="wall", top="open"):
 
 
 def physics(g, d, sol):
-    return DropletPhysics(g, d, alpha=1.0, S_a=1.0, S_b=1.0, S_s=1.0, Q=1.0, particle_mass=0.1, seed=0,
-                          solids=sol)
+    return DropletPhysics(g, d, alpha=1.0, S_a=1.0, S_b=1.0, S_s=1.0, Q=1.0, particle_mass=0.1, seed=0, solids=sol)
 
 
 def put(d, x, y, z, vx, vy, vz):
@@ -669,8 +669,14 @@ def test_droplets_stop_at_walls_lids_and_corners():
         # rising into the lid from below: stop in layer 6
         "lid+z": (u(1.0, 5.0), u(2.0, 8.0), u(2.0, 7.0), 0 * u(0, 1), 0 * u(0, 1), rng.uniform(2, 6, m) * c),
         # diagonally into the corner of the wall and the floor block: stop in cell (i 7, k 2)
-        "corner": (u(7.0, 12.0), u(0.0, 10.0), u(2.0, 10.0), -rng.uniform(3, 5, m) * c, 0 * u(0, 1),
-                   -rng.uniform(3, 5, m) * c),
+        "corner": (
+            u(7.0, 12.0),
+            u(0.0, 10.0),
+            u(2.0, 10.0),
+            -rng.uniform(3, 5, m) * c,
+            0 * u(0, 1),
+            -rng.uniform(3, 5, m) * c,
+        ),
     }
     for name, (x, y, z, vx, vy, vz) in groups.items():
         d = Droplets(m)
@@ -777,9 +783,9 @@ def test_emitter_resets_only_the_water_cells():
     qv_exp[0][wet] = qv_base + qv_amp * n[wet]
     np.testing.assert_array_equal(state.T, T_exp)
     np.testing.assert_array_equal(state.qv, qv_exp)
-    expect = float(np.sum(qv_exp[0][wet] - qv0[0][wet])) * g.h ** 3
+    expect = float(np.sum(qv_exp[0][wet] - qv0[0][wet])) * g.h**3
     assert mass == pytest.approx(expect, rel=1e-13, abs=0)
-    everywhere = float(np.sum(qv_base + qv_amp * n - qv0[0])) * g.h ** 3
+    everywhere = float(np.sum(qv_base + qv_amp * n - qv0[0])) * g.h**3
     assert not np.isclose(mass, everywhere)  # the dry cells do not count
 
 
@@ -804,25 +810,47 @@ def test_emitter_without_water_mask_is_an_all_ones_mask():
 OK_BOX = {"shape": "box", "lo": [0.1, 0.1, 0.0], "hi": [0.3, 0.4, 0.5]}
 
 
-@pytest.mark.parametrize("bad,key", [
-    ({"solids": [OK_BOX, {"shape": "sphere", "centre": [0.5, 0.5, 0.5]}]}, "scene.solids[1]"),
-    ({"solids": [OK_BOX, {"shape": "box", "lo": [0.5, 0.1, 0.1], "hi": [0.4, 0.5, 0.5]}]}, "scene.solids[1]"),
-    ({"solids": [OK_BOX, {"shape": "box", "lo": [0.5, 0.1, 0.1], "hi": [0.6, 0.5, 0.1]}]}, "scene.solids[1]"),
-    ({"solids": [OK_BOX, {"shape": "box", "lo": [0.5, 0.1], "hi": [0.6, 0.5, 0.5]}]}, "scene.solids[1].lo"),
-    ({"solids": [OK_BOX, OK_BOX, {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.2, "inner": 0.2,
-                                  "z": [0.0, 0.5]}]}, "scene.solids[2]"),
-    ({"solids": [OK_BOX, {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.2, "inner": 0.3,
-                          "z": [0.0, 0.5]}]}, "scene.solids[1]"),
-    # between the cell centres at x fractions 0.45 and 0.55
-    ({"solids": [OK_BOX, {"shape": "box", "lo": [0.47, 0.1, 0.1], "hi": [0.53, 0.9, 0.9]}]}, "scene.solids[1]"),
-    ({"solids": [OK_BOX, {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.01, "z": [0.0, 1.0]}]},
-     "scene.solids[1]"),
-    # water only over the box's floor cells
-    ({"solids": [OK_BOX], "water": {"shape": "box", "lo": [0.12, 0.12, 0.0], "hi": [0.28, 0.38, 1.0]}},
-     "scene.water"),
-    ({"water": {"shape": "box", "lo": [0.12, 0.12, 0.0], "hi": [0.1, 0.38, 1.0]}}, "scene.water"),
-    ({"water": {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.01}}, "scene.water"),
-])
+@pytest.mark.parametrize(
+    "bad,key",
+    [
+        ({"solids": [OK_BOX, {"shape": "sphere", "centre": [0.5, 0.5, 0.5]}]}, "scene.solids[1]"),
+        ({"solids": [OK_BOX, {"shape": "box", "lo": [0.5, 0.1, 0.1], "hi": [0.4, 0.5, 0.5]}]}, "scene.solids[1]"),
+        ({"solids": [OK_BOX, {"shape": "box", "lo": [0.5, 0.1, 0.1], "hi": [0.6, 0.5, 0.1]}]}, "scene.solids[1]"),
+        ({"solids": [OK_BOX, {"shape": "box", "lo": [0.5, 0.1], "hi": [0.6, 0.5, 0.5]}]}, "scene.solids[1].lo"),
+        (
+            {
+                "solids": [
+                    OK_BOX,
+                    OK_BOX,
+                    {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.2, "inner": 0.2, "z": [0.0, 0.5]},
+                ]
+            },
+            "scene.solids[2]",
+        ),
+        (
+            {
+                "solids": [
+                    OK_BOX,
+                    {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.2, "inner": 0.3, "z": [0.0, 0.5]},
+                ]
+            },
+            "scene.solids[1]",
+        ),
+        # between the cell centres at x fractions 0.45 and 0.55
+        ({"solids": [OK_BOX, {"shape": "box", "lo": [0.47, 0.1, 0.1], "hi": [0.53, 0.9, 0.9]}]}, "scene.solids[1]"),
+        (
+            {"solids": [OK_BOX, {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.01, "z": [0.0, 1.0]}]},
+            "scene.solids[1]",
+        ),
+        # water only over the box's floor cells
+        (
+            {"solids": [OK_BOX], "water": {"shape": "box", "lo": [0.12, 0.12, 0.0], "hi": [0.28, 0.38, 1.0]}},
+            "scene.water",
+        ),
+        ({"water": {"shape": "box", "lo": [0.12, 0.12, 0.0], "hi": [0.1, 0.38, 1.0]}}, "scene.water"),
+        ({"water": {"shape": "cylinder", "centre": [0.5, 0.5], "radius": 0.01}}, "scene.water"),
+    ],
+)
 def test_build_solids_names_the_key(bad, key):
     g = MacGrid(10, 8, 6, h=0.25)
     with pytest.raises(SolidsError) as e:

@@ -1,5 +1,6 @@
 """Issue 7's hard cases on whole runs: each either stays bounded and keeps its water budget, or is
 refused before any work with a message naming the key."""
+
 from __future__ import annotations
 
 import math
@@ -7,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from steamlab import diagnostics as dg
-from steamlab.simulation import build_run
+from steamlab.core.simulation import build_run
+from steamlab.records import diagnostics as dg
 
 SMALL = ["grid.shape=[14,12,16]", "run.progress=false", "render=none"]
 
@@ -142,8 +143,13 @@ def test_particle_cap_never_drops_mass(compose):
     assert abs((W - W0 - emitted + outflow) / (W0 + emitted)) < 1e-12
 
 
-ZERO_SOURCES = ["scene.T_bottom=1.0", "scene.T_bottom_noise=0.0", "scene.qv_bottom=0.0", "scene.qv_bottom_noise=0.0",
-                "scene.qv_ambient=0.0"]
+ZERO_SOURCES = [
+    "scene.T_bottom=1.0",
+    "scene.T_bottom_noise=0.0",
+    "scene.qv_bottom=0.0",
+    "scene.qv_bottom_noise=0.0",
+    "scene.qv_ambient=0.0",
+]
 
 
 def test_zero_sources_nothing_happens(compose):

@@ -1,4 +1,5 @@
 """The whole steam step on more threads: the same numbers, and no arrays allocated per step."""
+
 from __future__ import annotations
 
 import tracemalloc
@@ -7,7 +8,7 @@ import numba
 import numpy as np
 import pytest
 
-from steamlab.simulation import build_run
+from steamlab.core.simulation import build_run
 
 FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")
 SCENE = ["grid.shape=[20,18,24]", "run.progress=false", "render=none"]
@@ -26,7 +27,8 @@ def _state_after(compose, steps, threads, extra):
         numba.set_num_threads(old)
     s, d = run.state, run.state.droplets
     return {k: getattr(s, k).copy() for k in FIELDS} | {
-        "droplets": np.stack([a[: d.n].copy() for a in (d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m)])}
+        "droplets": np.stack([a[: d.n].copy() for a in (d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m)])
+    }
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")

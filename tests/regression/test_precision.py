@@ -1,11 +1,12 @@
 """``run.precision``: float32 fields and droplets are a config choice that changes only round-off."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from steamlab import diagnostics as dg
-from steamlab.simulation import build_run
+from steamlab.core.simulation import build_run
+from steamlab.records import diagnostics as dg
 
 SMALL = ["grid.shape=[16,16,20]", "run.progress=false", "render=none"]
 FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")

@@ -1,4 +1,5 @@
 """Scenes carry Table 3.1 exactly, and their open values make steam (MODEL.md section 6)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -8,10 +9,18 @@ from steamlab.physics.saturation import mixing_line_supersaturation, saturation_
 
 # Table 3.1 of the thesis, as printed (MODEL.md section 4)
 TABLE_3_1 = {
-    "fig3_1": dict(rho=1.0, k_b=1.5, T_a=1.0, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="perlin"),
-    "fig3_2": dict(rho=5.0, k_b=1.5, T_a=1.0, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="perlin"),
-    "fig3_3": dict(rho=1.0, k_b=1.5, T_a=0.1, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=1.5, qv_bottom_noise=1.0, noise="perlin"),
-    "fig3_4": dict(rho=1.0, k_b=1.5, T_a=0.1, C_D=0.07, beta=0.07, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="none"),
+    "fig3_1": dict(
+        rho=1.0, k_b=1.5, T_a=1.0, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="perlin"
+    ),
+    "fig3_2": dict(
+        rho=5.0, k_b=1.5, T_a=1.0, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="perlin"
+    ),
+    "fig3_3": dict(
+        rho=1.0, k_b=1.5, T_a=0.1, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=1.5, qv_bottom_noise=1.0, noise="perlin"
+    ),
+    "fig3_4": dict(
+        rho=1.0, k_b=1.5, T_a=0.1, C_D=0.07, beta=0.07, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="none"
+    ),
 }
 
 
@@ -37,7 +46,7 @@ def test_corrected_fig3_4_differs_only_in_beta(compose):
 def test_mixing_line_is_supersaturated(compose, scene):
     s = compose([f"scene={scene}"]).scene
     if scene in ("fig3_1", "fig3_2"):  # the surface itself under-saturated for every noise value:
-        for n in (0.0, 0.5, 1.0):      # steam forms above it, by mixing (fig3_3's 1.5 + 1.0 n cannot be)
+        for n in (0.0, 0.5, 1.0):  # steam forms above it, by mixing (fig3_3's 1.5 + 1.0 n cannot be)
             T, q = s.T_bottom + s.T_bottom_noise * n, s.qv_bottom + s.qv_bottom_noise * n
             assert q < saturation_density_np(T, s.S_a, s.S_b, s.S_s)
     T, q = s.T_bottom + 0.5 * s.T_bottom_noise, s.qv_bottom + 0.5 * s.qv_bottom_noise
@@ -66,8 +75,8 @@ def test_every_scene_file_is_found():
 def test_every_scene_runs_and_keeps_its_water(compose, scene):
     """Each scene file (a new one is picked up by its name) builds with its own plugins, runs 40
     steps on a small grid with finite fields, makes vapour move and closes its water budget."""
-    from steamlab import diagnostics as dg
-    from steamlab.simulation import build_run
+    from steamlab.core.simulation import build_run
+    from steamlab.records import diagnostics as dg
 
     run = build_run(compose([f"scene={scene}", "grid.shape=[16,12,16]", "render=none", "run.progress=false"]))
     st, s = run.stepper, run.state

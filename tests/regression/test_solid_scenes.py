@@ -5,14 +5,15 @@ the solid cells keep their initial temperature and vapour bit for bit (nothing c
 walls, neither by advection nor by diffusion), the water budget closes to round-off, and the
 steam does what the scene is for (rising past the cup's rim; leaning downwind over the pool).
 """
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from steamlab import diagnostics as dg
+from steamlab.core.simulation import build_run
 from steamlab.physics.solids import max_closed_face_speed
-from steamlab.simulation import build_run
+from steamlab.records import diagnostics as dg
 
 
 def _check_run(compose, overrides, steps):
@@ -31,8 +32,7 @@ def _check_run(compose, overrides, steps):
         rep = st.step(dt)
         d = s.droplets
         inside += int(sol.contains(d.x[: d.n], d.y[: d.n], d.z[: d.n]).sum())
-        worst_face = max(worst_face, rep.solid_face_speed,
-                         max_closed_face_speed(s.u, s.v, s.w, sol.fu, sol.fv, sol.fw))
+        worst_face = max(worst_face, rep.solid_face_speed, max_closed_face_speed(s.u, s.v, s.w, sol.fu, sol.fv, sol.fw))
         emitted += rep.emitted
         outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
         W = dg.field_sum(s.qv) * run.grid.cell_volume + d.total_mass()
@@ -58,8 +58,10 @@ def test_teacup_steam_rises_past_the_rim_and_never_enters_the_cup_wall(compose):
     r = np.hypot(d.x[: d.n][above] - 0.5 * g.extent[0], d.y[: d.n][above] - 0.5 * g.extent[1])
     assert np.median(r) < float(run.cfg.scene.solids[0].radius) * g.extent[0]
     # below the rim, outside the cup there is (almost) nothing: the tea is the only source
-    outside = (~above) & (np.hypot(d.x[: d.n] - 0.5 * g.extent[0], d.y[: d.n] - 0.5 * g.extent[1])
-                          > float(run.cfg.scene.solids[0].radius) * g.extent[0])
+    outside = (~above) & (
+        np.hypot(d.x[: d.n] - 0.5 * g.extent[0], d.y[: d.n] - 0.5 * g.extent[1])
+        > float(run.cfg.scene.solids[0].radius) * g.extent[0]
+    )
     assert outside.sum() < 0.02 * d.n
 
 
@@ -83,12 +85,15 @@ def test_onsen_breeze_leans_the_plume_downwind(compose):
     assert np.mean(windy.state.u[:, :, 0]) == pytest.approx(U, rel=0.05)
 
 
-@pytest.mark.parametrize("override, names", [
-    ("pressure=fft", "masked_iccg"),
-    ("pressure=iccg", "masked_iccg"),
-    ("advection=semi_lagrangian", "muscl"),
-    ("diffusion=implicit", "explicit"),
-])
+@pytest.mark.parametrize(
+    "override, names",
+    [
+        ("pressure=fft", "masked_iccg"),
+        ("pressure=iccg", "masked_iccg"),
+        ("advection=semi_lagrangian", "muscl"),
+        ("diffusion=implicit", "explicit"),
+    ],
+)
 def test_plugins_that_cannot_honour_solids_refuse(compose, override, names):
     with pytest.raises(ValueError, match=rf"{override.replace('=', '=')} does not honour solid obstacles.*{names}"):
         build_run(compose(["scene=teacup", override, "render=none"]))
@@ -107,13 +112,22 @@ def test_breeze_needs_open_sides(compose):
 def test_the_renderer_and_a_re_render_get_the_solids(compose, tmp_path):
     """The run hands its solid mask to render=raycast, and steamlab-render finds it in fields.nc:
     a re-rendered frame shows the cup (it differs from the same steam drawn without solids)."""
-    from steamlab.api import run as api_run
-    from steamlab.registry import build
-    from steamlab.render_saved import render_saved
     import imageio.v3 as iio
 
-    over = ["scene=teacup", "grid.shape=[16,16,16]", "run.steps=4", "output.fields_every=4", "run.progress=false",
-            "render.width=64", "render.height=64", "output.frames_every=4"]
+    from steamlab.api import run as api_run
+    from steamlab.core.registry import build
+    from steamlab.records.render_saved import render_saved
+
+    over = [
+        "scene=teacup",
+        "grid.shape=[16,16,16]",
+        "run.steps=4",
+        "output.fields_every=4",
+        "run.progress=false",
+        "render.width=64",
+        "render.height=64",
+        "output.frames_every=4",
+    ]
     built = build_run(compose(over))
     assert built.render._has_solid and np.array_equal(built.render._solid, built.stepper.solids.cell)
     out = api_run(over, out_dir=tmp_path / "cup")
@@ -127,8 +141,11 @@ def test_the_renderer_and_a_re_render_get_the_solids(compose, tmp_path):
 def test_a_water_footprint_without_solids_keeps_the_box_solvers(compose):
     """scene.water alone (a pool smaller than the floor, no solid cell) needs no masked plugin:
     the default fft solver runs, and only the footprint's bottom cells emit."""
-    run = build_run(compose(["scene.water={shape: cylinder, centre: [0.5, 0.5], radius: 0.2}", "render=none",
-                             "grid.shape=[20,20,12]"]))
+    run = build_run(
+        compose(
+            ["scene.water={shape: cylinder, centre: [0.5, 0.5], radius: 0.2}", "render=none", "grid.shape=[20,20,12]"]
+        )
+    )
     st, s = run.stepper, run.state
     assert st.solids is None and run.cfg.pressure.name == "fft"
     water = st.emitter.water.astype(bool)

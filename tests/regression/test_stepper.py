@@ -1,4 +1,5 @@
 """Invariants of the whole step (all six stages together) and of the run loop."""
+
 from __future__ import annotations
 
 import json
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from steamlab.simulation import build_run, run_simulation
+from steamlab.core.simulation import build_run, run_simulation
 
 FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")
 SMALL = ["grid.shape=[12,10,14]", "run.progress=false"]
@@ -16,7 +17,8 @@ SMALL = ["grid.shape=[12,10,14]", "run.progress=false"]
 def snapshot(state):
     d = state.droplets
     return {k: getattr(state, k).copy() for k in FIELDS} | {
-        "drops": np.stack([a[: d.n].copy() for a in (d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m)])}
+        "drops": np.stack([a[: d.n].copy() for a in (d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m)])
+    }
 
 
 def test_dt_zero_changes_nothing(compose):
@@ -33,8 +35,11 @@ def test_dt_zero_changes_nothing(compose):
 
 
 def test_zero_sources_nothing_happens(compose):
-    run = build_run(compose(SMALL + ["scene.T_bottom=1.0", "scene.T_bottom_noise=0", "scene.qv_bottom=0",
-                                     "scene.qv_bottom_noise=0"]))
+    run = build_run(
+        compose(
+            SMALL + ["scene.T_bottom=1.0", "scene.T_bottom_noise=0", "scene.qv_bottom=0", "scene.qv_bottom_noise=0"]
+        )
+    )
     run.stepper.initialise()
     for _ in range(10):
         run.stepper.step(0.1)
@@ -45,8 +50,15 @@ def test_zero_sources_nothing_happens(compose):
 
 
 def test_switched_off_terms_are_not_built(compose):
-    cfg = compose(SMALL + ["scene.terms.particles=false", "scene.terms.confinement=false",
-                           "scene.terms.diffuse_temperature=false", "scene.terms.diffuse_vapor=false"])
+    cfg = compose(
+        SMALL
+        + [
+            "scene.terms.particles=false",
+            "scene.terms.confinement=false",
+            "scene.terms.diffuse_temperature=false",
+            "scene.terms.diffuse_vapor=false",
+        ]
+    )
     run = build_run(cfg)
     st = run.stepper
     assert st.droplet_physics is None and run.state.droplets.capacity == 0
@@ -93,9 +105,18 @@ def test_default_scene_condenses_above_surface_and_evaporates_higher(compose, tm
 
 def test_water_budget_closes_without_flow(compose, tmp_path):
     """Phase change, diffusion and the surface reset conserve water exactly; only advection drifts."""
-    cfg = compose(["grid.shape=[12,10,14]", "run.steps=80", "run.progress=false", "scene.k_b=0",
-                   "scene.T_bottom_noise=0", "scene.qv_ambient=0.3", "scene.qv_bottom=1.0"])
-    res = run_simulation(cfg, tmp_path / "r")
+    cfg = compose(
+        [
+            "grid.shape=[12,10,14]",
+            "run.steps=80",
+            "run.progress=false",
+            "scene.k_b=0",
+            "scene.T_bottom_noise=0",
+            "scene.qv_ambient=0.3",
+            "scene.qv_bottom=1.0",
+        ]
+    )
+    run_simulation(cfg, tmp_path / "r")
     d = xr.open_dataset(tmp_path / "r" / "diagnostics.nc")
     assert float(d["steam_mass"][-1]) > 0  # the moist room air condenses where it is cooler than the surface
     assert float(d["max_speed"].max()) == 0.0
@@ -104,7 +125,7 @@ def test_water_budget_closes_without_flow(compose, tmp_path):
 
 
 def test_blow_up_stops_with_field_step_and_keeps_files(compose, tmp_path):
-    from steamlab.simulation import SimulationError
+    from steamlab.core.simulation import SimulationError
 
     cfg = compose(SMALL + ["run.steps=20", "scene.k_b=1e306", "output.fields_every=1"])
     with pytest.raises(SimulationError) as e:

@@ -1,21 +1,22 @@
 """The onset rule and the claim evaluator on sweeps whose answers are known by construction."""
+
 from __future__ import annotations
 
 import numpy as np
 import xarray as xr
 
-from steamlab.studies import Claim, evaluate, onset_step, window_mean
+from steamlab.studies.claims import Claim, evaluate, onset_step, window_mean
 
 
 def test_onset_is_the_first_step_of_a_long_enough_streak():
     steps = np.arange(1, 101)
     ci = np.zeros(100)
-    ci[10:15] = 0.2   # a blip: too short
-    ci[40:] = 0.1     # the roll from step 41 on
+    ci[10:15] = 0.2  # a blip: too short
+    ci[40:] = 0.1  # the roll from step 41 on
     assert onset_step(ci, steps) == 41.0
     assert np.isnan(onset_step(np.zeros(100), steps))
     ci2 = np.zeros(100)
-    ci2[80:] = 0.1   # 20 steps above: one short of the rule's 21
+    ci2[80:] = 0.1  # 20 steps above: one short of the rule's 21
     assert np.isnan(onset_step(ci2, steps))
 
 
@@ -28,15 +29,31 @@ def sweep(values: dict[str, list[float]]) -> xr.Dataset:
             seeds.append(s)
             data.append(np.full(50, v))
     runs = [str(i) for i in range(len(data))]
-    ds = xr.Dataset({"steam_mass": (("run", "step"), np.array(data))},
-                    coords={"run": runs, "step": np.arange(1, 51), "scene": ("run", scenes),
-                            "seed": ("run", seeds), "status": ("run", ["completed"] * len(runs))})
+    ds = xr.Dataset(
+        {"steam_mass": (("run", "step"), np.array(data))},
+        coords={
+            "run": runs,
+            "step": np.arange(1, 51),
+            "scene": ("run", scenes),
+            "seed": ("run", seeds),
+            "status": ("run", ["completed"] * len(runs)),
+        },
+    )
     return ds
 
 
 def claim():
-    return [Claim("more", "a makes more steam than b", "steam_mass", lambda ds: window_mean(ds, "steam_mass", 10, 50),
-                  "a", ">", "b")]
+    return [
+        Claim(
+            "more",
+            "a makes more steam than b",
+            "steam_mass",
+            lambda ds: window_mean(ds, "steam_mass", 10, 50),
+            "a",
+            ">",
+            "b",
+        )
+    ]
 
 
 def test_claim_passes_when_it_holds_for_the_mean_and_most_seeds():

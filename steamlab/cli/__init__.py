@@ -1,0 +1,1 @@
+"""The console scripts: argument parsing and exit codes; the work is done elsewhere."""

@@ -1,0 +1,300 @@
+"""Structured-config schemas (Hydra ConfigStore) and the checks run before any work starts.
+
+The top-level schema ``config_schema`` types ``grid``, ``run``, ``output`` and
+``seed``; the scene schema ``schema/scene/scene`` types every physical parameter;
+each plugin's parameter dataclass is its group's schema (see registry.py).  Hydra
+then rejects a misspelt key or a wrong type with the key named, and ``validate``
+rejects values out of range with the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from omegaconf import MISSING
+
+from steamlab.physics.saturation import LAWS
+from steamlab.physics.units import register_resolvers
+
+register_resolvers()  # ${steamlab.stokes_rate:...} and the others, for scenes in SI units
+
+
+@dataclass
+class GridConfig:
+    shape: List[int] = field(default_factory=lambda: [32, 32, 32])  # [nx, ny, nz]
+    h: float = 1.0  # cell size (grid units: the thesis is dimensionless)
+    sides: str = "wall"  # wall | periodic | open (steamlab.core.grid)
+    top: str = "open"  # open | wall
+
+
+PRECISIONS = ("float64", "float32")
+
+
+@dataclass
+class RunConfig:
+    steps: int = 600
+    dt: float = 0.1
+    progress: bool = True  # a progress bar on the terminal
+    numba_threads: int = 0  # 0: numba's default (all cores)
+    check_every: int = 1  # NaN/Inf guard schedule, in steps
+    max_cfl: float = 50.0  # blow-up guard: stop when the face CFL exceeds it (0: off)
+    precision: str = "float64"  # float64 | float32: the type of the fields and droplets (solvers work in float64)
+    resume: Optional[str] = None  # a checkpoint file, or a run directory (its latest checkpoint), to continue from
+
+
+@dataclass
+class OutputConfig:
+    fields_every: int = 50  # steps between snapshots in fields.nc (0: only the last step)
+    frames_every: int = 10  # steps between rendered frames (render=none writes none)
+    dir: Optional[str] = None  # default: Hydra's output directory
+    checkpoint_every: int = 0  # steps between checkpoints in checkpoints/ (0: none)
+
+
+@dataclass
+class TermsConfig:
+    """Physics switches (MODEL.md: model only what a scene needs; what is off costs nothing)."""
+
+    buoyancy: bool = True
+    confinement: bool = True
+    external_force: bool = True
+    latent_heat: bool = True
+    diffuse_temperature: bool = True
+    diffuse_vapor: bool = True
+    viscosity: bool = True  # acts only where scene.nu > 0
+    particles: bool = True
+
+
+@dataclass
+class ShapeConfig:
+    """A solid (``scene.solids``) or the water's footprint (``scene.water``), in fractions of the
+    domain extent (steamlab/physics/solids.py): a box, or a cylinder (a tube when inner > 0)."""
+
+    shape: str = MISSING  # box | cylinder (scene.water also: floor, the whole floor, its default)
+    lo: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # box: lower corner (x, y, z)
+    hi: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # box: upper corner
+    centre: List[float] = field(default_factory=lambda: [0.5, 0.5])  # cylinder: the axis (x, y)
+    radius: float = 0.0  # cylinder: outer radius, a fraction of the x extent
+    inner: float = 0.0  # cylinder: inner radius (> 0: a tube, such as a cup's wall)
+    z: List[float] = field(default_factory=lambda: [0.0, 1.0])  # cylinder: bottom and top
+
+
+@dataclass
+class BreezeConfig:
+    """A wind blowing through the box, held at its far-field value in sponges at the upwind and
+    downwind sides (steamlab/physics/forces.py Breeze)."""
+
+    velocity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # the wind (h / time); 0: calm
+    relax: float = 1.0  # time over which the sponge pulls the air to the wind
+    width: float = 0.15  # each sponge's width, a fraction of the extent
+
+
+@dataclass
+class SceneConfig:
+    name: str = MISSING
+    description: str = ""
+    units: str = "grid"  # grid (the thesis's dimensionless units) | SI (m, s, K, kg/m^3: scene=physical)
+    saturation: str = "thesis"  # thesis: S_a exp(-S_b / (T + S_s)) | buck: water's, T in K (physics/saturation.py)
+    # Table 3.1
+    rho: float = 1.0
+    k_b: float = 1.5
+    T_a: float = 1.0
+    C_D: float = 0.07
+    beta: float = 1.3
+    T_bottom: float = 2.0
+    T_bottom_noise: float = 0.0
+    qv_bottom: float = 0.5
+    qv_bottom_noise: float = 1.0
+    # values the thesis leaves open (each scene file says where its values come from)
+    qv_ambient: float = 0.0
+    alpha: float = 1.0
+    S_a: float = 1.0
+    S_b: float = 1.0
+    S_s: float = 0.0
+    Q: float = 0.0
+    D_0: float = 0.0
+    D_t: float = 0.0
+    epsilon: float = 0.0
+    nu: float = 0.0  # kinematic viscosity (h^2/time); 0: inviscid, as in the thesis (MODEL.md decision 10)
+    particle_mass: float = 0.01
+    max_particles: int = 500_000
+    gravity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # the steam's extinction cross-section per unit mass (sigma_t = extinction x steam density), which
+    # the renderer uses unless render.extinction is set: 4 per unit density per cell in grid units
+    extinction: float = 4.0
+    wind: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # solid obstacles (cells whose centre is inside a shape) and the water surface's footprint (null: the floor)
+    breeze: BreezeConfig = field(default_factory=BreezeConfig)
+    solids: List[ShapeConfig] = field(default_factory=list)
+    water: ShapeConfig = field(default_factory=lambda: ShapeConfig(shape="floor"))  # floor: all of it
+    terms: TermsConfig = field(default_factory=TermsConfig)
+
+
+CASE_OUTCOMES = ("bounded", "refused")
+
+
+@dataclass
+class CaseConfig:
+    """A hard case of the stability study (conf/case/NAME.yaml, ``+case=NAME``): what it tests
+    and the outcome it must have, which steamlab-collect checks."""
+
+    name: Optional[str] = None
+    description: str = ""
+    expect: Optional[str] = None  # bounded | refused
+    budget_tol: Optional[float] = 1e-8  # largest |water_budget_error| a bounded case may have (null: not checked)
+
+
+@dataclass
+class Config:
+    scene: Any = MISSING
+    advection: Any = MISSING
+    diffusion: Any = MISSING
+    pressure: Any = MISSING
+    noise: Any = MISSING
+    drag: Any = MISSING
+    render: Any = MISSING
+    grid: GridConfig = field(default_factory=GridConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    seed: int = 0
+    study: Optional[str] = None  # set by a study's experiment file; steamlab-collect writes its report
+    case: CaseConfig = field(default_factory=CaseConfig)  # set by conf/case/NAME.yaml
+
+
+def store() -> None:
+    """Register every schema in Hydra's ConfigStore (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    from steamlab.core.registry import store_schemas
+
+    cs = ConfigStore.instance()
+    cs.store(name="config_schema", node=Config)
+    cs.store(group="schema/scene", name="scene", node=SceneConfig)
+    store_schemas()
+    try:  # the studies' search path: Hydra's plugin scan misses it in editable installs
+        from hydra_plugins.steamlab_searchpath.steamlab_searchpath import register
+    except ImportError:
+        return
+    register()
+
+
+UNITS = ("grid", "SI")
+
+
+class ConfigError(ValueError):
+    """A configuration value that is out of range; the message names key, value and what is allowed."""
+
+
+def _need(ok: bool, key: str, value, allowed: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is not allowed: {allowed}")
+
+
+def _known_keys(section, schema, key: str) -> None:
+    """``+key=value`` bypasses the schema; catch keys the schema does not know."""
+    import dataclasses
+
+    allowed = {f.name for f in dataclasses.fields(schema)}
+    unknown = sorted(set(section.keys()) - allowed)
+    if unknown:
+        raise ConfigError(f"{key} has no key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+
+
+def validate(cfg) -> None:
+    """Range checks on the composed config, before any work starts."""
+    g, r, o, s = cfg.grid, cfg.run, cfg.output, cfg.scene
+    if "experiment" in cfg:
+        raise ConfigError(
+            f"experiment={cfg.experiment!r} was not loaded as a study from experiments/ "
+            "(its search path is missing); a study must change the run, not add a key"
+        )
+    for section, schema, key in (
+        (g, GridConfig, "grid"),
+        (r, RunConfig, "run"),
+        (o, OutputConfig, "output"),
+        (s, SceneConfig, "scene"),
+        (s.terms, TermsConfig, "scene.terms"),
+        (s.breeze, BreezeConfig, "scene.breeze"),
+    ):
+        _known_keys(section, schema, key)
+    _need(len(g.shape) == 3, "grid.shape", list(g.shape), "give three cell counts [nx, ny, nz]")
+    for ax, n in zip("xyz", g.shape):
+        _need(n >= 1, "grid.shape", list(g.shape), f"n{ax} must be >= 1")
+    _need(g.shape[2] >= 2, "grid.shape", list(g.shape), "nz must be >= 2 (the surface layer and air above)")
+    _need(math.prod(g.shape) <= 512**3, "grid.shape", list(g.shape), "at most 512^3 cells")
+    _need(g.h > 0 and math.isfinite(g.h), "grid.h", g.h, "a positive finite cell size")
+    _need(r.steps >= 0, "run.steps", r.steps, "an integer >= 0")
+    _need(r.dt >= 0 and math.isfinite(r.dt), "run.dt", r.dt, "a finite time step >= 0")
+    _need(r.numba_threads >= 0, "run.numba_threads", r.numba_threads, "0 (all cores) or a thread count >= 1")
+    _need(r.check_every >= 1, "run.check_every", r.check_every, "an integer >= 1")
+    _need(
+        r.max_cfl >= 0 and math.isfinite(r.max_cfl),
+        "run.max_cfl",
+        r.max_cfl,
+        "a CFL number >= 0 beyond which the run counts as blown up (0: off)",
+    )
+    _need(r.precision in PRECISIONS, "run.precision", r.precision, "one of " + ", ".join(PRECISIONS))
+    _need(o.fields_every >= 0, "output.fields_every", o.fields_every, "an integer >= 0 (0: only the last step)")
+    _need(o.frames_every >= 0, "output.frames_every", o.frames_every, "an integer >= 0")
+    _need(o.checkpoint_every >= 0, "output.checkpoint_every", o.checkpoint_every, "an integer >= 0 (0: no checkpoints)")
+    c = cfg.get("case")
+    if c is not None and c.get("expect") is not None:
+        _need(c.expect in CASE_OUTCOMES, "case.expect", c.expect, "one of " + ", ".join(CASE_OUTCOMES))
+    if c is not None and c.get("budget_tol") is not None:
+        _need(c.budget_tol > 0, "case.budget_tol", c.budget_tol, "a relative error > 0, or null (not checked)")
+    _need(s.rho > 0, "scene.rho", s.rho, "a density coefficient > 0")
+    _need(s.T_a > 0, "scene.T_a", s.T_a, "an ambient temperature > 0 (buoyancy divides by it)")
+    _need(s.C_D >= 0, "scene.C_D", s.C_D, "a drag coefficient >= 0")
+    _need(s.beta > 0, "scene.beta", s.beta, "a drag exponent > 0")
+    for key in ("alpha", "S_a", "S_b", "D_0", "D_t", "epsilon", "qv_ambient", "qv_bottom"):
+        _need(getattr(s, key) >= 0, f"scene.{key}", getattr(s, key), "a value >= 0")
+    _need(
+        s.qv_bottom + min(s.qv_bottom_noise, 0.0) >= 0,
+        "scene.qv_bottom_noise",
+        s.qv_bottom_noise,
+        "qv_bottom + qv_bottom_noise * n must stay >= 0 for n in [0, 1]",
+    )
+    _need(s.nu >= 0 and math.isfinite(s.nu), "scene.nu", s.nu, "a finite kinematic viscosity >= 0 (0: off)")
+    _need(s.particle_mass > 0, "scene.particle_mass", s.particle_mass, "a droplet mass > 0")
+    _need(
+        s.extinction >= 0 and math.isfinite(s.extinction),
+        "scene.extinction",
+        s.extinction,
+        "a finite extinction cross-section per unit mass >= 0",
+    )
+    _need(s.max_particles >= 0, "scene.max_particles", s.max_particles, "an integer >= 0")
+    _need(len(s.gravity) == 3, "scene.gravity", list(s.gravity), "a 3-vector [gx, gy, gz]")
+    _need(len(s.wind) == 3, "scene.wind", list(s.wind), "a 3-vector [fx, fy, fz]")
+    b = s.breeze
+    _need(
+        len(b.velocity) == 3 and all(math.isfinite(c) for c in b.velocity),
+        "scene.breeze.velocity",
+        list(b.velocity),
+        "a finite 3-vector [Ux, Uy, Uz]",
+    )
+    _need(b.relax > 0 and math.isfinite(b.relax), "scene.breeze.relax", b.relax, "a relaxation time > 0")
+    _need(
+        0 < b.width <= 0.5, "scene.breeze.width", b.width, "a fraction of the extent in (0, 0.5] (a sponge at each end)"
+    )
+    if any(c != 0 for c in b.velocity[:2]):
+        _need(
+            g.sides != "wall",
+            "scene.breeze.velocity",
+            list(b.velocity),
+            "a horizontal wind needs grid.sides=open (or periodic) to blow through; the side walls would stop it",
+        )
+    Tmin = min(s.T_a, s.T_bottom, s.T_bottom + s.T_bottom_noise)
+    _need(s.units in UNITS, "scene.units", s.units, "one of " + ", ".join(UNITS))
+    _need(s.saturation in LAWS, "scene.saturation", s.saturation, "one of " + ", ".join(LAWS))
+    if s.saturation == "buck":
+        Tmax = max(s.T_a, s.T_bottom, s.T_bottom + s.T_bottom_noise)
+        _need(
+            200.0 <= Tmin and Tmax <= 400.0,
+            "scene.T_a",
+            s.T_a,
+            f"scene.saturation=buck takes temperatures in kelvin (200 to 400 K), but T_a, T_bottom and "
+            f"T_bottom + T_bottom_noise span {Tmin:g} to {Tmax:g}",
+        )
+    else:
+        _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")

@@ -1,0 +1,228 @@
+"""One time step: the six stages of MODEL.md section 3 (thesis Fig. A.2), in order, each timed.
+
+1. deposit       droplets to the grid: steam = sum of droplet masses / h^3 per cell
+2. phase_change  C_s of (2.8)-(2.9); droplets spawned or evaporated; T += Q C_s, qv -= C_s
+3. velocity      forces (buoyancy / rho, external force / rho, vorticity confinement),
+                 self-advection, viscosity (scene.nu > 0), pressure projection
+4. scalars       advection of T and qv, diffusion (D_t; D_v = D_0 T), surface reset
+5. drag          droplet velocity by drag toward the air and gravity (2.10)
+6. motion        droplet positions; leavers through open boundaries or into the water removed
+
+Solid obstacles (``solids``, steamlab.physics.solids) are honoured by the plugins that declare
+``SOLIDS = True`` (the run refuses the others), by the droplets (no phase change in a solid
+cell, motion stopped at its walls) and by the emitter (only the water's bottom cells emit).
+
+A term switched off in the scene is not in the stage lists at all, so it costs nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import SolveStats
+from steamlab.core.state import State
+from steamlab.kernels.jit import jit
+from steamlab.physics.emitter import Emitter
+from steamlab.physics.forces import Breeze, Buoyancy, ExternalForce, VorticityConfinement
+from steamlab.physics.solids import max_closed_face_speed
+from steamlab.records import diagnostics as dg
+
+
+@jit
+def _scaled(out, a, s):
+    fo = out.ravel()
+    fa = a.ravel()
+    for n in range(fo.size):
+        fo[n] = s * fa[n]
+
+
+@dataclass
+class StepReport:
+    """What one step measured (masses of this step, not cumulative)."""
+
+    seconds: dict = field(default_factory=lambda: {s: 0.0 for s in dg.STAGES})
+    pressure: SolveStats = field(default_factory=SolveStats)
+    diffusion_substeps: int = 0
+    condensed: float = 0.0
+    evaporated: float = 0.0
+    capped: float = 0.0
+    emitted: float = 0.0
+    vapor_out: float = 0.0
+    droplets_out: float = 0.0
+    droplets_to_water: float = 0.0
+    solid_face_speed: float = 0.0
+
+
+class Stepper:
+    """Holds the plugins and the physics objects of a run and advances a State by dt."""
+
+    def __init__(
+        self, grid: MacGrid, scene, state: State, *, advection, diffusion, pressure, noise, drag, seed: int, solids=None
+    ):
+        self.grid = grid
+        self.scene = scene
+        self.state = state
+        self.advection = advection
+        self.diffusion = diffusion
+        self.pressure = pressure
+        self.drag = drag
+        terms = scene.terms
+        self.forces = []
+        if terms.buoyancy and scene.k_b != 0.0:
+            self.forces.append(Buoyancy(scene.k_b, scene.T_a, scene.rho))
+        if terms.external_force and any(c != 0.0 for c in scene.wind):
+            self.forces.append(ExternalForce(scene.wind, scene.rho, grid))
+        breeze = scene.get("breeze")
+        if terms.external_force and breeze is not None and any(c != 0.0 for c in breeze.velocity):
+            self.forces.append(Breeze(breeze.velocity, breeze.relax, breeze.width, grid))
+        if terms.confinement and scene.epsilon > 0.0:
+            self.forces.append(VorticityConfinement(grid, scene.epsilon, state.dtype))
+        self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
+        self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
+        self.nu = float(scene.nu) if terms.viscosity else 0.0  # MODEL.md decision 10: off unless nu > 0
+        water = None if solids is None else solids.water  # a footprint may come without any solid cell
+        self.solids = solids = solids if solids is not None and solids.count else None
+        if solids is not None and self.nu > 0.0:
+            raise ValueError(
+                f"scene.nu={self.nu:g} with scene.solids is not supported: viscosity has no no-slip "
+                "condition at the solids' walls yet; set scene.nu=0 (the thesis's inviscid air)"
+            )
+        self.D_coeff = grid.zeros("c", state.dtype) if self.diffuse_v else None
+        self.gravity = tuple(float(g) for g in scene.gravity)
+        # through open sides the room's air comes in (only then is the keyword passed, so
+        # schemes that know no inflow still run every other box)
+        open_sides = grid.sides == "open"
+        self.open_box = open_sides or grid.top == "open"
+        self.conservative = bool(getattr(advection, "CONSERVATIVE", False))
+        self.inflow_T = {"inflow": float(scene.T_a)} if open_sides else {}
+        self.inflow_qv = {"inflow": float(scene.qv_ambient)} if open_sides else {}
+        self.particles = bool(terms.particles)
+        self.droplet_physics = None
+        if self.particles:
+            from steamlab.physics.droplets import DropletPhysics
+
+            self.droplet_physics = DropletPhysics(
+                grid,
+                state.droplets,
+                alpha=scene.alpha,
+                S_a=scene.S_a,
+                S_b=scene.S_b,
+                S_s=scene.S_s,
+                Q=scene.Q if terms.latent_heat else 0.0,
+                particle_mass=scene.particle_mass,
+                seed=seed,
+                surface_layers=1,
+                saturation=str(scene.saturation),
+                solids=solids,
+            )
+        self.emitter = Emitter(
+            grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise, water=water
+        )
+
+    def diffusion_maxima(self) -> dict:
+        """The largest diffusion coefficient (h^2 / time) of each diffused quantity at the start:
+        D_t, D_v = D_0 T at the warmest surface cell, and the viscosity nu."""
+        sc = self.scene
+        out = {}
+        if self.diffuse_T:
+            out["temperature (scene.D_t)"] = float(sc.D_t)
+        if self.diffuse_v:
+            out["vapour (scene.D_0 x T)"] = float(sc.D_0) * max(float(sc.T_a), float(sc.T_bottom + sc.T_bottom_noise))
+        if self.nu > 0.0:
+            out["velocity (scene.nu)"] = self.nu
+        return out
+
+    def check(self, dt: float) -> None:
+        """Refuse, before any work, a dt the diffusion plugin cannot take (its ``check_dt``)."""
+        check_dt = getattr(self.diffusion, "check_dt", None)
+        if check_dt is None:
+            return
+        for what, d_max in self.diffusion_maxima().items():
+            try:
+                check_dt(dt, d_max, self.grid.h)
+            except ValueError as exc:
+                raise ValueError(f"{exc} [diffusion of {what}]") from None
+
+    def initialise(self) -> float:
+        """Room air at T_a with qv_ambient, at rest, no droplets; the surface layer set. Returns W0, the
+        water of the whole column (the surface layer included) at the start."""
+        s = self.state
+        s.T.fill(self.scene.T_a)
+        s.qv.fill(self.scene.qv_ambient)
+        for a in (s.u, s.v, s.w, s.p, s.steam):
+            a.fill(0.0)
+        s.droplets.n = 0
+        self.emitter.apply(s, 0.0)
+        return dg.field_sum(s.qv) * self.grid.cell_volume
+
+    def step(self, dt: float) -> StepReport:
+        s, g, rep = self.state, self.grid, StepReport()
+        sec = rep.seconds
+        t0 = time.perf_counter()
+        if self.particles:
+            self.droplet_physics.deposit(s.steam)
+        t1 = time.perf_counter()
+        sec["deposit"] = t1 - t0
+
+        if self.particles:
+            ps = self.droplet_physics.phase_change(s.T, s.qv, s.steam, s.u, s.v, s.w, dt, s.step + 1)
+            rep.condensed, rep.evaporated, rep.capped = ps.condensed_mass, ps.evaporated_mass, ps.capped_mass
+        t2 = time.perf_counter()
+        sec["phase_change"] = t2 - t1
+
+        for f in self.forces:
+            f.apply(s, dt)
+        self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
+        s.swap_velocity()
+        if self.nu > 0.0:  # viscosity by the run's diffusion plugin: no-slip walls, periodic wrap, open zero-gradient
+            for c in "uvw":
+                st = self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), loc=c)
+                rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
+            s.swap_velocity()
+        rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p)
+        if self.solids is not None:
+            so = self.solids
+            rep.solid_face_speed = max_closed_face_speed(s.u, s.v, s.w, so.fu, so.fv, so.fw)
+        t3 = time.perf_counter()
+        sec["velocity"] = t3 - t2
+
+        if self.open_box and not self.conservative:  # the first-order upwind estimate of the outflow
+            rep.vapor_out = dg.vapor_outflow(
+                s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2], float(self.scene.qv_ambient)
+            )
+        before = dg.field_sum(s.qv) if self.open_box and self.conservative else 0.0
+        self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b, **self.inflow_T)
+        s.swap_scalar("T")
+        self.advection.advect_scalar(g, s.qv, s.u, s.v, s.w, dt, s.qv_b, **self.inflow_qv)
+        s.swap_scalar("qv")
+        if self.open_box and self.conservative:  # exact: what the flux-form scheme let out
+            rep.vapor_out = (before - dg.field_sum(s.qv)) * g.cell_volume
+        if self.diffuse_v:  # D_v = D_0 T from the advected temperature, before T diffuses
+            _scaled(self.D_coeff, s.T, self.scene.D_0)
+            st = self.diffusion.diffuse(g, s.qv, self.D_coeff, dt, s.qv_b)
+            s.swap_scalar("qv")
+            rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
+        if self.diffuse_T:
+            st = self.diffusion.diffuse(g, s.T, self.scene.D_t, dt, s.T_b)
+            s.swap_scalar("T")
+            rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
+        rep.emitted = self.emitter.apply(s, s.time + dt)
+        t4 = time.perf_counter()
+        sec["scalars"] = t4 - t3
+
+        if self.particles:
+            self.drag.update(s.droplets, g, s.u, s.v, s.w, dt, self.scene.C_D, self.scene.beta, self.gravity)
+        t5 = time.perf_counter()
+        sec["drag"] = t5 - t4
+
+        if self.particles:
+            ms = self.droplet_physics.move(dt)
+            rep.droplets_out, rep.droplets_to_water = ms.top_mass, ms.water_mass
+        t6 = time.perf_counter()
+        sec["motion"] = t6 - t5
+
+        s.step += 1
+        s.time += dt
+        return rep

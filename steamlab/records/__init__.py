@@ -1,0 +1,1 @@
+"""What a run writes: NetCDF diagnostics and fields, checkpoints, provenance, frames, VDB, plots."""

@@ -1,0 +1,353 @@
+"""Rayleigh–Bénard onset: viscosity, Dirichlet plates and periodic sides validated together (issue 5).
+
+A fluid layer of depth d between a hot rigid plate (bottom) and a cold rigid plate (top),
+periodic in x and y, becomes unstable when the Rayleigh number Ra = g alpha dT d^3 /
+(nu kappa) exceeds the classical critical value 1707.76 (rigid-rigid plates; critical
+wavenumber k_c = 3.117 / d, wavelength 2.016 d).  This module measures, with steamlab's
+own parts, the growth rate sigma of a small perturbation for several Ra and finds where
+sigma changes sign.  ``python -m steamlab.studies.rayleigh_benard`` prints the tables below.
+
+Set-up (dimensionless: d = 1, kappa = 1, dT = 1, time in d^2 / kappa; Pr = nu / kappa = 1):
+
+- grid: :class:`steamlab.core.grid.MacGrid` with ``sides="periodic"``, ``top="wall"``, nz
+  cells across the layer (h = d / nz), nx = 2 nz along x, ny = 1 (quasi-2D, periodic y).
+  The box is one wavelength of 2.0 d (k = pi / d) rather than 2.016 d, since cubic cells
+  cannot give 2.016 with small nz; the neutral Ra at k = pi is 1707.92, 0.01 % above the
+  minimum (:func:`neutral_curve`, an independent solve of the continuous problem);
+- temperature: the full T with T_a = 1, the plates held at T_a + 1/2 (bottom) and
+  T_a - 1/2 (top) by the run's diffusion plugin with a Dirichlet
+  :class:`~steamlab.diffusion.bc.Boundary` (kappa = 1); the conduction profile
+  T_0 = T_a + 1/2 - z is its exact discrete steady state;
+- buoyancy: :class:`steamlab.physics.forces.Buoyancy` (MODEL.md (2.3), Boussinesq) with
+  k_b = Ra Pr T_a, rho = 1, so that B = Ra Pr (T - T_a);
+- viscosity: the same diffusion plugin on u, v, w with nu = Pr and its default viscous
+  conditions (no-slip plates, periodic sides);
+- pressure: the registry's plugin (default ``fft``: exact for periodic sides and a closed
+  box; ``iccg`` and ``mic0`` at tol 1e-10 give the same sigma to 1e-12);
+- advection, linearised explicitly (the default): the perturbation's self-advection is
+  second order in its amplitude and dropped; the advection of the conduction profile,
+  -w dT_0/dz = +w dT/d, is added at the cell centres (w averaged from its two faces).
+  The system is then linear and sigma does not depend on the amplitude (1e-3 dT).
+  ``Setup(advection={"name": ...})`` instead advects the full T and the velocity with a
+  registry plugin: at amplitude 1e-6 and Ra = 1800, semi_lagrangian changes sigma by
+  -0.017 (2 in Ra, 0.13 % of Ra_c), monotone cubic by +0.004, maccormack by -0.001.
+
+One step of dt, in the order of steamlab's stepper: buoyancy, (advection,) viscosity,
+projection, base advection of T, heat diffusion.  The splitting is first order in dt.
+
+Measurement: the initial state is T_0 + A sin(pi z) cos(2 pi x / Lx) at rest; the kinetic
+energy E(t) (:func:`steamlab.records.diagnostics.kinetic_energy`) is recorded every step and
+sigma is the least-squares slope of ln(E)/2 over the window t in [0.25, 0.45] d^2/kappa.
+The next mode decays about 40-60 kappa/d^2 faster than the leading one, so by t = 0.25
+it is below e^-10 of it: the slopes over [0.25, 0.35] and [0.35, 0.45] agree to 1e-5.
+Ra_c is the zero of sigma by linear interpolation between the bracketing pair, refined
+by one regula-falsi step (a run at the estimate).
+
+Results (explicit diffusion, fft pressure; sigma in kappa/d^2), nz = 16, nx = 32:
+
+    Ra       sigma, dt = 0.05 h^2 (1.95e-4)   sigma, dt = 0.025 h^2
+    1500     -1.4844                          -1.4349
+    1600     -0.6829                          -0.6326
+    1700     +0.0967                          +0.1478
+    1800     +0.8563                          +0.9080
+    1900     +1.5971                          +1.6495
+    Ra_c     1687.45 (-1.19 %)                1680.86 (-1.58 %)
+
+Ra_c extrapolated to dt -> 0: 1674.27 (-1.96 %); Crank–Nicolson diffusion at dt = 0.1 h^2
+gives 1675.27 directly, so the first-order time error is forward Euler's.  The error
+at dt -> 0 is the second-order space error: -3.38, -1.96, -0.89, -0.50 % at nz = 12, 16,
+24, 32 (observed orders 1.89, 1.95, 2.00), i.e. about -5 (h/d)^2.  nz = 16 is the
+coarsest layer inside 3 % at every dt.  Each Ra takes about 0.7 s at nz = 16 on one
+thread (2304 steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import sys
+import time
+from dataclasses import dataclass, field, replace
+
+import numba
+import numpy as np
+from numba import prange
+
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build
+from steamlab.core.simulation import check_boundaries
+from steamlab.core.state import State
+from steamlab.diffusion.bc import Boundary
+from steamlab.kernels.jit import jit
+from steamlab.physics.forces import Buoyancy
+from steamlab.records.diagnostics import kinetic_energy
+
+RA_C = 1707.762  # rigid-rigid critical Rayleigh number (Chandrasekhar 1961; Reid & Harris 1958)
+K_C = 3.1163  # critical wavenumber times d
+WAVELENGTH_C = 2.0 * math.pi / K_C  # 2.016 d
+
+
+@dataclass
+class Setup:
+    """Resolution, time step, measuring window and the plugins of one growth-rate measurement."""
+
+    nz: int = 16  # cells across the layer
+    nx: int | None = None  # cells along x; default 2 nz (a wavelength of 2.0 d)
+    Pr: float = 1.0  # Prandtl number nu / kappa
+    dt_factor: float = 0.05  # dt = dt_factor h^2 / max(nu, kappa)
+    window: tuple = (0.25, 0.45)  # fit window in d^2 / kappa (the run ends at its end)
+    amplitude: float = 1e-3  # of the initial temperature perturbation, in dT
+    diffusion: dict = field(default_factory=lambda: {"name": "explicit"})
+    pressure: dict = field(default_factory=lambda: {"name": "fft"})
+    advection: dict | None = None  # None: linearised explicitly; else a registry advection plugin on the full T
+    threads: int = 1  # numba threads while stepping (0: leave numba's setting); tiny grids run fastest on one
+
+    @property
+    def h(self) -> float:
+        return 1.0 / self.nz
+
+    @property
+    def cells_x(self) -> int:
+        return 2 * self.nz if self.nx is None else int(self.nx)
+
+    @property
+    def dt(self) -> float:
+        return self.dt_factor * self.h**2 / max(self.Pr, 1.0)
+
+    @property
+    def steps(self) -> int:
+        return int(math.ceil(self.window[1] / self.dt - 1e-9))
+
+    def describe(self) -> str:
+        adv = "linearised" if self.advection is None else self.advection["name"]
+        return (
+            f"nz={self.nz} cells across the layer, nx={self.cells_x} along x (Lx = {self.cells_x / self.nz:.4g} d), "
+            f"ny=1; Pr={self.Pr:g}; dt={self.dt:.4g} d^2/kappa ({self.dt_factor:g} h^2/max(nu, kappa)), "
+            f"{self.steps} steps; fit window t in [{self.window[0]:g}, {self.window[1]:g}] d^2/kappa; "
+            f"diffusion={self.diffusion['name']}, pressure={self.pressure['name']}, advection={adv}"
+        )
+
+
+@jit(parallel=True)
+def _base_advection(T, w, s):
+    """T -= dt w dT_0/dz at the cell centres, with s = -dt dT_0/dz and w averaged from its two faces."""
+    nz, ny, nx = T.shape
+    for k in prange(nz):
+        for j in range(ny):
+            for i in range(nx):
+                T[k, j, i] += s * 0.5 * (w[k, j, i] + w[k + 1, j, i])
+
+
+class RayleighBenard:
+    """The layer at one Ra: grid, state and plugins built once; :meth:`run` measures sigma."""
+
+    T_a = 1.0
+    dT = 1.0
+
+    def __init__(self, Ra: float, setup: Setup | None = None) -> None:
+        self.Ra = float(Ra)
+        self.setup = su = setup or Setup()
+        self.grid = g = MacGrid(su.cells_x, 1, su.nz, h=su.h, sides="periodic", top="wall")
+        self.state = State(g, 0)
+        self.dt = su.dt
+        self.nu, self.kappa = su.Pr, 1.0
+        self.diffusion = build("diffusion", su.diffusion, grid=g, dt=self.dt)
+        self.pressure = build("pressure", su.pressure, grid=g, dt=self.dt)
+        check_boundaries("diffusion", su.diffusion["name"], self.diffusion, g)
+        check_boundaries("pressure", su.pressure["name"], self.pressure, g)
+        self.advection = None
+        if su.advection is not None:
+            self.advection = build("advection", su.advection, grid=g, dt=self.dt)
+            check_boundaries("advection", su.advection["name"], self.advection, g)
+        # g alpha = Ra nu kappa / (dT d^3); B = k_b (T - T_a) / (T_a rho)
+        self.buoyancy = Buoyancy(self.Ra * self.nu * self.kappa / self.dT * self.T_a, self.T_a, 1.0)
+        self.plates = Boundary.scalar(g, bottom=self.T_a + 0.5 * self.dT, top=self.T_a - 0.5 * self.dT)
+        self.energy = np.zeros(su.steps + 1)
+        self.times = np.arange(su.steps + 1) * self.dt
+
+    def conduction(self) -> np.ndarray:
+        z = self.grid.centres("z")[:, None, None]
+        return np.broadcast_to(self.T_a + self.dT * (0.5 - z), self.grid.shape)
+
+    def initialise(self) -> None:
+        s, g = self.state, self.grid
+        x = g.centres("x")[None, None, :]
+        z = g.centres("z")[:, None, None]
+        s.T[...] = self.conduction() + self.setup.amplitude * self.dT * np.sin(np.pi * z) * np.cos(
+            2.0 * np.pi * x / g.extent[0]
+        )
+        for a in (s.u, s.v, s.w, s.p):
+            a.fill(0.0)
+
+    def step(self) -> None:
+        s, g, dt = self.state, self.grid, self.dt
+        self.buoyancy.apply(s, dt)
+        if self.advection is not None:
+            self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
+            s.swap_velocity()
+        for c in "uvw":  # viscosity: no-slip plates, periodic sides (the default velocity conditions)
+            self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), loc=c)
+        s.swap_velocity()
+        self.pressure.project(g, s.u, s.v, s.w, dt, 1.0, s.p)
+        if self.advection is None:
+            _base_advection(s.T, s.w, dt * self.dT)  # -dt w dT_0/dz with dT_0/dz = -dT / d
+        else:
+            self.advection.advect_scalar(g, s.T, s.u, s.v, s.w, dt, s.T_b)
+            s.swap_scalar("T")
+        self.diffusion.diffuse(g, s.T, self.kappa, dt, s.T_b, bc=self.plates)
+        s.swap_scalar("T")
+
+    @contextlib.contextmanager
+    def _threads(self):
+        """numba runs on ``setup.threads`` threads inside (restored after)."""
+        before = numba.get_num_threads()
+        if self.setup.threads:
+            numba.set_num_threads(min(self.setup.threads, numba.config.NUMBA_NUM_THREADS))
+        try:
+            yield
+        finally:
+            numba.set_num_threads(before)
+
+    def advance(self, steps: int) -> None:
+        """``steps`` steps on ``setup.threads`` threads."""
+        with self._threads():
+            for _ in range(steps):
+                self.step()
+
+    def run(self) -> float:
+        """Step to the end of the window; returns sigma (kappa / d^2) and keeps E(t) in ``energy``."""
+        self.initialise()
+        s, vol = self.state, self.grid.cell_volume
+        with self._threads():
+            self.energy[0] = kinetic_energy(s.u, s.v, s.w, vol)
+            for n in range(1, self.energy.size):
+                self.step()
+                self.energy[n] = kinetic_energy(s.u, s.v, s.w, vol)
+        return self.sigma()
+
+    def sigma(self, window: tuple | None = None) -> float:
+        """Least-squares slope of ln(E)/2 over ``window`` (default the setup's)."""
+        t0, t1 = window or self.setup.window
+        sel = (self.times >= t0 - 1e-12) & (self.times <= t1 + 1e-12)
+        if sel.sum() < 3 or not np.all(self.energy[sel] > 0):
+            raise ValueError(f"no positive kinetic energy to fit in the window [{t0}, {t1}]")
+        slope = np.polyfit(self.times[sel], np.log(self.energy[sel]), 1)[0]
+        return 0.5 * slope
+
+
+def growth_rate(Ra: float, setup: Setup | None = None) -> float:
+    """sigma(Ra) in kappa / d^2, measured as in the module docstring."""
+    return RayleighBenard(Ra, setup).run()
+
+
+def _crossing(a, b) -> float:
+    (r0, s0), (r1, s1) = a, b
+    return r0 - s0 * (r1 - r0) / (s1 - s0)
+
+
+def onset(ras=(1600.0, 1800.0), setup: Setup | None = None, refine: int = 1):
+    """sigma at each Ra of ``ras``, the sign change by linear interpolation between the bracketing
+    pair, refined ``refine`` times by regula falsi.  Returns (rows [(Ra, sigma), ...] sorted, Ra_c)."""
+    setup = setup or Setup()
+    rows = {float(r): growth_rate(r, setup) for r in ras}
+    ra_c = math.nan
+    for it in range(refine + 1):
+        pts = sorted(rows.items())
+        pairs = [(a, b) for a, b in zip(pts, pts[1:]) if a[1] < 0.0 <= b[1]]
+        if not pairs:
+            raise ValueError(f"sigma does not change sign over Ra = {[r for r, _ in pts]}: {pts}")
+        ra_c = _crossing(*pairs[0])
+        if it < refine:
+            rows[ra_c] = growth_rate(ra_c, setup)
+    return sorted(rows.items()), ra_c
+
+
+def onset_dt_extrapolated(ras=(1600.0, 1800.0), setup: Setup | None = None, refine: int = 1):
+    """:func:`onset` at the setup's dt and at dt / 2, and Ra_c extrapolated to dt -> 0 (the splitting is
+    first order in dt: Ra_c(0) = 2 Ra_c(dt/2) - Ra_c(dt)).  Returns (rows, Ra_c) at dt, the same at
+    dt / 2, and the extrapolated Ra_c."""
+    setup = setup or Setup()
+    half = replace(setup, dt_factor=0.5 * setup.dt_factor)
+    rows1, rc1 = onset(ras, setup, refine)
+    rows2, rc2 = onset(ras, half, refine)
+    return (rows1, rc1), (rows2, rc2), 2.0 * rc2 - rc1
+
+
+def neutral_curve(k: float, n: int = 48) -> float:
+    """The neutral Ra at wavenumber k for rigid plates (Pr-independent), from the continuous problem
+    (D^2 - k^2)^3 W = -Ra k^2 W with W = DW = (D^2 - k^2)^2 W = 0 at z = 0, 1, solved by second-order
+    finite differences on n points and Richardson-extrapolated (n, 2n): an independent check of
+    the critical values quoted above (K_C, RA_C) and of the wavelength 2.0 d used here."""
+
+    def ra(n):
+        # A W = Ra k^2 T and B T = -W with A = (D^2 - k^2)^2 (W = DW = 0), B = D^2 - k^2 (T = 0):
+        # -B A W = Ra k^2 W, the smallest positive eigenvalue
+        hz = 1.0 / n
+        m = n - 1  # interior points
+        L = (np.diag(np.full(m, -2.0)) + np.diag(np.ones(m - 1), 1) + np.diag(np.ones(m - 1), -1)) / hz**2
+        L4 = L @ L
+        # DW = 0 by the ghost W_-1 = W_1: D^2 W at the plate is 2 W_1 / h^2, which L @ L drops
+        L4[0, 0] += 2.0 / hz**4
+        L4[-1, -1] += 2.0 / hz**4
+        eye = np.eye(m)
+        A = L4 - 2 * k**2 * L + k**4 * eye
+        B = L - k**2 * eye
+        ev = np.linalg.eigvals(-B @ A) / k**2
+        ev = ev[np.abs(ev.imag) < 1e-9 * np.abs(ev.real)].real
+        return ev[ev > 0].min()
+
+    r1, r2 = ra(n), ra(2 * n)
+    return (4.0 * r2 - r1) / 3.0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m steamlab.studies.rayleigh_benard",
+        description="Rayleigh-Benard onset with steamlab's parts: sigma(Ra) and Ra_c",
+    )
+    p.add_argument("--nz", type=int, nargs="+", default=[16], help="cells across the layer (one table per value)")
+    p.add_argument("--ra", type=float, nargs="+", default=[1500.0, 1600.0, 1700.0, 1800.0, 1900.0])
+    p.add_argument("--pr", type=float, default=1.0)
+    p.add_argument("--dt-factor", type=float, default=0.05, help="dt = factor h^2 / max(nu, kappa)")
+    p.add_argument("--window", type=float, nargs=2, default=[0.25, 0.45])
+    p.add_argument("--diffusion", default="explicit")
+    p.add_argument("--pressure", default="fft")
+    p.add_argument("--refine", type=int, default=1, help="regula-falsi refinements after the interpolation")
+    p.add_argument("--no-extrapolate", action="store_true", help="skip the second run at dt/2 and the dt -> 0 value")
+    a = p.parse_args(argv)
+    print(
+        f"rigid-rigid reference: Ra_c = {RA_C}, k_c = {K_C} (wavelength {WAVELENGTH_C:.4f} d); "
+        f"neutral Ra at k = pi (wavelength 2.0 d): {neutral_curve(math.pi):.2f}"
+    )
+
+    def table(su, rows, ra_c, seconds):
+        print(f"\n{su.describe()}")
+        print(f"{'Ra':>10} {'sigma (kappa/d^2)':>18}")
+        for r, s in rows:
+            print(f"{r:10.2f} {s:18.5f}")
+        print(f"Ra_c = {ra_c:.2f}: {100 * (ra_c / RA_C - 1):+.2f} % from {RA_C} ({seconds:.1f} s)")
+
+    for nz in a.nz:
+        su = Setup(
+            nz=nz,
+            Pr=a.pr,
+            dt_factor=a.dt_factor,
+            window=tuple(a.window),
+            diffusion={"name": a.diffusion},
+            pressure={"name": a.pressure},
+        )
+        rcs = []
+        for s in [su] if a.no_extrapolate else [su, replace(su, dt_factor=0.5 * su.dt_factor)]:
+            t0 = time.perf_counter()
+            rows, ra_c = onset(a.ra, s, refine=a.refine)
+            table(s, rows, ra_c, time.perf_counter() - t0)
+            rcs.append(ra_c)
+        if len(rcs) == 2:
+            r0 = 2 * rcs[1] - rcs[0]
+            print(f"Ra_c extrapolated to dt -> 0 (first order): {r0:.2f}: {100 * (r0 / RA_C - 1):+.2f} % from {RA_C}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
