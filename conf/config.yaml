@@ -3,7 +3,7 @@
 # is steamlab/<group>/<name>.py); the keys after the defaults are typed by
 # steamlab.core.config.Config, so a misspelt key or a wrong type fails before the run.
 # advection=muscl and pressure=fft are the defaults because they sit on the Pareto fronts
-# of the speed-against-error study (README.md); the thesis's semi_lagrangian and iccg
+# of the speed-against-error study (docs/studies.md#speed-vs-error); the thesis's semi_lagrangian and iccg
 # are one override away, and the Table 3.1 and Benard studies pin them.
 defaults:
   - config_schema
@@ -46,4 +46,5 @@ hydra:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: steamlab   # the log is steamlab.log in the run's directory
     chdir: false

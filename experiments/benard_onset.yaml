@@ -3,7 +3,7 @@
 # convection") set in, as the density coefficient, the ambient temperature and the
 # surface's temperature noise vary?
 #
-# Hypothesis: a larger rho (weaker buoyancy, MODEL.md decision 2) delays the onset; a lower
+# Hypothesis: a larger rho (weaker buoyancy, docs/model.md#density) delays the onset; a lower
 #             T_a (stronger buoyancy, (2.3)) and more surface noise (a larger seed
 #             perturbation) bring it earlier.
 # Metric:     onset_step per run (sweep.nc coordinate, summary.csv column): the first step at
@@ -16,7 +16,7 @@
 # Collect: steamlab-collect multirun/benard_onset/<date>
 defaults:
   - override /render: none   # a study measures; steamlab-render draws any run afterwards
-  # the thesis's numerics (semi-Lagrangian advection, ICCG), with which README.md's figures
+  # the thesis's numerics (semi-Lagrangian advection, ICCG), with which docs/studies.md's figures
   # for this study were measured; steamlab's defaults are muscl and fft
   - override /advection: semi_lagrangian
   - override /pressure: iccg

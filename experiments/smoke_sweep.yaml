@@ -1,7 +1,7 @@
 # @package _global_
 # smoke_sweep: a seconds-long multirun that exercises sweeping and collection end to end.
 #
-# Hypothesis: rho damps the flow (MODEL.md decision 2: the body forces are divided by rho).
+# Hypothesis: rho damps the flow (docs/model.md#density: the body forces are divided by rho).
 # Metric:     max_speed at the last step, per run (summary.csv column max_speed, or
 #             sweep.nc max_speed.isel(step=-1)), grouped by scene.rho over the seeds.
 # Pass rule:  for every seed, max_speed(rho=5) < max_speed(rho=1).

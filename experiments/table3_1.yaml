@@ -1,5 +1,5 @@
 # @package _global_
-# table3_1: the thesis's Table 3.1 reproduced, each qualitative claim of MODEL.md section 4
+# table3_1: the thesis's Table 3.1 reproduced, each qualitative claim of docs/model.md#table-3-1
 # turned into a measured pass/fail statement, over five seeds.
 #
 # Hypothesis: steamlab with the Table 3.1 parameters shows what the thesis reports for
@@ -18,7 +18,7 @@
 study: table3_1
 defaults:
   - override /render: none   # a study measures; steamlab-render draws any run afterwards
-  # the thesis's numerics (semi-Lagrangian advection, ICCG), with which README.md's figures
+  # the thesis's numerics (semi-Lagrangian advection, ICCG), with which docs/studies.md's figures
   # for this study were measured; steamlab's defaults are muscl and fft
   - override /advection: semi_lagrangian
   - override /pressure: iccg

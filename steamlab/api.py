@@ -30,7 +30,8 @@ def run(cfg: DictConfig | list[str] | None = None, out_dir: str | Path | None = 
     SimulationError after writing what it had."""
     import datetime as _dt
 
-    from steamlab.core.simulation import build_run, run_simulation
+    from steamlab.core.build import build_run
+    from steamlab.core.loop import run_simulation
 
     if cfg is None or isinstance(cfg, (list, tuple)):
         cfg = compose(list(cfg or []))

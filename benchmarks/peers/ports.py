@@ -65,7 +65,7 @@ LIKE = [
 
 def steamlab_step(n: int, warmup: int, steps: int, overrides: list[str]) -> float:
     from steamlab.api import compose
-    from steamlab.core.simulation import build_run
+    from steamlab.core.build import build_run
 
     cfg = compose([f"grid.shape=[{n},{n},{n}]", "run.progress=false", "render=none", *overrides])
     run = build_run(cfg)
@@ -502,7 +502,7 @@ def poisson(n: int, tol: float = 1e-6, repeats: int = 3) -> dict:
     import scipy.sparse as sp
 
     from steamlab.api import compose
-    from steamlab.core.simulation import build_run
+    from steamlab.core.build import build_run
     from steamlab.kernels.mac import enforce_boundaries, scaled_divergence
     from steamlab.pressure.sor import axis_matrix, grid_axes
 

@@ -3,14 +3,14 @@
 #
 # Table 3.1 values are exact.  Every other value is one the thesis leaves open;
 # where it comes from is said beside it.  Units are grid units (h = 1, T_a = 1:
-# the thesis is dimensionless, MODEL.md decision 9).
+# the thesis is dimensionless, docs/model.md#units).
 defaults:
   - /schema/scene/scene@_here_
   - _self_
 name: fig3_1
 description: "Table 3.1 / Fig 3.1: rho=1, T_a=1, bottom vapour 0.5 + 1.0 noise"
 # --- Table 3.1 -------------------------------------------------------------
-rho: 1.0            # density coefficient; divides the body forces (MODEL.md decision 2)
+rho: 1.0            # density coefficient; divides the body forces (docs/model.md#density)
 k_b: 1.5            # buoyancy coefficient (2.3)
 T_a: 1.0            # ambient temperature (Table 3.1 "ambient temperature (z)", decision 3)
 C_D: 0.07           # drag coefficient (2.11)
@@ -24,7 +24,7 @@ T_bottom_noise: 0.2 # the thesis says "2.0, noise" with no amplitude; 0.2 (10%) 
 qv_ambient: 0.0     # dry room air, so steam evaporates once mixed far enough
 alpha: 1.0          # phase-change rate per unit time (decision 5): alpha dt = 0.1 per step
 S_a: 600.0          # saturation q_s = S_a exp(-S_b / (T + S_s)) (2.9), chosen by the mixing-line
-S_b: 20.0           #   check of MODEL.md section 6: on the line from the mean surface state
+S_b: 20.0           #   check of docs/model.md#why-steam-forms: on the line from the mean surface state
 S_s: 1.2            #   (2.1, 1.0) to room air (1.0, 0) air is supersaturated from 11% to 74%
                     #   of the way (peak 0.10 at 42%), while the surface (q_s(2.0) = 1.16) and
                     #   air diluted below 11% (q_s(1.0) = 0.067) are not: steam forms above the

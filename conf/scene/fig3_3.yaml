@@ -1,16 +1,16 @@
 # Thesis Fig 3.3 (Table 3.1, third column): more bottom vapour, more steam.  Table 3.1
-# also lowers T_a to 0.1 (so the buoyancy is 19 times stronger): MODEL.md section 4.
+# also lowers T_a to 0.1 (so the buoyancy is 19 times stronger): docs/model.md#table-3-1.
 #
 # Table 3.1 values are exact.  Every other value is one the thesis leaves open;
 # where it comes from is said beside it.  Units are grid units (h = 1, T_a = 1:
-# the thesis is dimensionless, MODEL.md decision 9).
+# the thesis is dimensionless, docs/model.md#units).
 defaults:
   - /schema/scene/scene@_here_
   - _self_
 name: fig3_3
 description: "Table 3.1 / Fig 3.3: rho=1, T_a=0.1, bottom vapour 1.5 + 1.0 noise"
 # --- Table 3.1 -------------------------------------------------------------
-rho: 1.0            # density coefficient; divides the body forces (MODEL.md decision 2)
+rho: 1.0            # density coefficient; divides the body forces (docs/model.md#density)
 k_b: 1.5            # buoyancy coefficient (2.3)
 T_a: 0.1            # ambient temperature (Table 3.1 "ambient temperature (z)", decision 3)
 C_D: 0.07           # drag coefficient (2.11)
@@ -24,7 +24,7 @@ T_bottom_noise: 0.2 # the thesis says "2.0, noise" with no amplitude; 0.2 (10%) 
 qv_ambient: 0.0     # dry room air, so steam evaporates once mixed far enough
 alpha: 1.0          # phase-change rate per unit time (decision 5): alpha dt = 0.1 per step
 S_a: 600.0          # saturation q_s = S_a exp(-S_b / (T + S_s)) (2.9): the constants of fig3_1
-S_b: 20.0           #   (chosen there by the mixing-line check of MODEL.md section 6); with
+S_b: 20.0           #   (chosen there by the mixing-line check of docs/model.md#why-steam-forms); with
 S_s: 1.2            #   T_a = 0.1 the room air holds almost no vapour (q_s(0.1) ~ 0), so the
                     #   whole mixing line is supersaturated and the steam persists
 Q: 0.1              # latent heat per unit condensed density: 0.2 condensed warms by 0.02

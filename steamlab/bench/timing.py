@@ -13,13 +13,13 @@ import time
 
 import numpy as np
 
-STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
+from steamlab.core.stepper import STAGES
 
 
 def bench_size(n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0) -> dict:
     from steamlab.api import compose
     from steamlab.bench.bandwidth import array_bytes, step_bytes
-    from steamlab.core.simulation import build_run
+    from steamlab.core.build import build_run
 
     cfg = compose([f"grid.shape=[{n},{n},{n}]", "run.progress=false", "render=none", *overrides])
     rss_before = rss_mb()

@@ -35,7 +35,10 @@ def _unwritable(out_dir: Path) -> str | None:
 
 
 def _task(cfg: DictConfig) -> dict | None:
-    from steamlab.core.simulation import SimulationError, build_run, run_simulation, write_result
+    from steamlab.core.build import build_run
+    from steamlab.core.guard import SimulationError
+    from steamlab.core.loop import run_simulation
+    from steamlab.records.outputs import write_result
 
     hc = HydraConfig.get()
     out_dir = Path(cfg.output.dir) if cfg.output.dir else Path(hc.runtime.output_dir)

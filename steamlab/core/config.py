@@ -54,7 +54,7 @@ class OutputConfig:
 
 @dataclass
 class TermsConfig:
-    """Physics switches (MODEL.md: model only what a scene needs; what is off costs nothing)."""
+    """Physics switches (docs/model.md#terms: model only what a scene needs; what is off costs nothing)."""
 
     buoyancy: bool = True
     confinement: bool = True
@@ -116,7 +116,7 @@ class SceneConfig:
     D_0: float = 0.0
     D_t: float = 0.0
     epsilon: float = 0.0
-    nu: float = 0.0  # kinematic viscosity (h^2/time); 0: inviscid, as in the thesis (MODEL.md decision 10)
+    nu: float = 0.0  # kinematic viscosity (h^2/time); 0: inviscid, as in the thesis (docs/model.md#viscosity)
     particle_mass: float = 0.01
     max_particles: int = 500_000
     gravity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])

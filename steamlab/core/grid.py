@@ -7,7 +7,7 @@ normal to their axis and are one longer on it: ``u`` (nz, ny, nx + 1) at
 (i h, (j + 1/2) h, (k + 1/2) h), ``v`` (nz, ny + 1, nx), ``w`` (nz + 1, ny, nx).
 The domain is [0, nx h] x [0, ny h] x [0, nz h], z up.
 
-Boundaries (MODEL.md section 5): the bottom (z = 0) is a wall carrying the water
+Boundaries (docs/model.md#boundaries): the bottom (z = 0) is a wall carrying the water
 surface (the emitter is the bottom cell layer).  The top (z = nz h) is ``open`` by
 default (pressure 0 in the ghost cell above, air and droplets leave) or a ``wall``.
 The four sides share one kind (``grid.sides``):

@@ -1,4 +1,4 @@
-"""One time step: the six stages of MODEL.md section 3 (thesis Fig. A.2), in order, each timed.
+"""One time step: the six stages of docs/model.md#step-order (thesis Fig. A.2), in order, each timed.
 
 1. deposit       droplets to the grid: steam = sum of droplet masses / h^3 per cell
 2. phase_change  C_s of (2.8)-(2.9); droplets spawned or evaporated; T += Q C_s, qv -= C_s
@@ -23,11 +23,14 @@ from dataclasses import dataclass, field
 from steamlab.core.grid import MacGrid
 from steamlab.core.protocols import SolveStats
 from steamlab.core.state import State
+from steamlab.kernels import reductions as dg
 from steamlab.kernels.jit import jit
 from steamlab.physics.emitter import Emitter
 from steamlab.physics.forces import Breeze, Buoyancy, ExternalForce, VorticityConfinement
 from steamlab.physics.solids import max_closed_face_speed
-from steamlab.records import diagnostics as dg
+
+# the stages of a step, in order (docs/model.md#step-order); timings, plots and the bench read this
+STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
 
 
 @jit
@@ -42,7 +45,7 @@ def _scaled(out, a, s):
 class StepReport:
     """What one step measured (masses of this step, not cumulative)."""
 
-    seconds: dict = field(default_factory=lambda: {s: 0.0 for s in dg.STAGES})
+    seconds: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
     pressure: SolveStats = field(default_factory=SolveStats)
     diffusion_substeps: int = 0
     condensed: float = 0.0
@@ -81,7 +84,7 @@ class Stepper:
             self.forces.append(VorticityConfinement(grid, scene.epsilon, state.dtype))
         self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
         self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
-        self.nu = float(scene.nu) if terms.viscosity else 0.0  # MODEL.md decision 10: off unless nu > 0
+        self.nu = float(scene.nu) if terms.viscosity else 0.0  # docs/model.md#viscosity: off unless nu > 0
         water = None if solids is None else solids.water  # a footprint may come without any solid cell
         self.solids = solids = solids if solids is not None and solids.count else None
         if solids is not None and self.nu > 0.0:

@@ -1,6 +1,6 @@
 """Droplet drag integrators (kind ``drag``).
 
-Law (MODEL.md section 5, decision 1): dv_s/dt = -C_D |v_s - v|^(beta - 1) (v_s - v) + g,
+Law (docs/model.md#drag-sign): dv_s/dt = -C_D |v_s - v|^(beta - 1) (v_s - v) + g,
 with v the air velocity at the droplet.
 
 Interface::

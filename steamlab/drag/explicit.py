@@ -1,6 +1,6 @@
 """Forward-Euler drag (``drag=explicit``): first order, conditionally stable.
 
-v_s += dt (-k (v_s - v_air) + g), k = C_D |v_s - v_air|^(beta - 1) (MODEL.md decision 1).
+v_s += dt (-k (v_s - v_air) + g), k = C_D |v_s - v_air|^(beta - 1) (docs/model.md#drag-sign).
 For beta = 1 the scheme is stable only for C_D dt < 2 (and monotone for C_D dt <= 1),
 so it refuses C_D dt > max_kdt.  A reference and a cheap baseline for drag=exponential.
 """

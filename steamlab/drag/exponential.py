@@ -1,6 +1,6 @@
 """Exponential-relaxation drag (``drag=exponential``), stable for any dt.
 
-dv_s/dt = -k (v_s - v_air) + g with k = C_D |v_s - v_air|^(beta - 1) (MODEL.md decision 1),
+dv_s/dt = -k (v_s - v_air) + g with k = C_D |v_s - v_air|^(beta - 1) (docs/model.md#drag-sign),
 the air velocity v_air sampled at the droplet and held over the step.  With k frozen
 at its start-of-step value the equation is linear and solved exactly:
 v(dt) = v_air + (v_s - v_air) e^(-k dt) + g (1 - e^(-k dt)) / k  (v_s + g dt for k = 0).

@@ -6,5 +6,5 @@ Interface::
         def __init__(self, params, seed=0, **context): ...
         def sample(self, x, y, t, out) -> None   # x, y: 2-D arrays of positions (grid units)
 
-``noise=none`` gives its mean, 0.5 everywhere (MODEL.md section 5, decision 12).
+``noise=none`` gives its mean, 0.5 everywhere (docs/model.md#bottom-noise).
 """

@@ -1,4 +1,4 @@
-"""No emitter noise: ``noise=none`` gives n = 0.5, the mean of n (MODEL.md decision 12)."""
+"""No emitter noise: ``noise=none`` gives n = 0.5, the mean of n (docs/model.md#bottom-noise)."""
 
 from __future__ import annotations
 

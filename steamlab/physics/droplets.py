@@ -1,6 +1,6 @@
 """Steam droplets on the grid: deposit (stage 1), phase change (stage 2), motion (stage 6).
 
-MODEL.md section 3.  Units are the thesis's grid units: lengths in h, densities (T is a
+docs/model.md#step-order.  Units are the thesis's grid units: lengths in h, densities (T is a
 temperature, qv and steam are water mass per volume), droplet masses in density x
 volume, so a cell holds ``steam * h**3`` of condensed water.
 
@@ -575,7 +575,7 @@ def _check(cond: bool, key: str, msg: str) -> None:
 
 
 class DropletPhysics:
-    """Deposit, phase change and motion of the steam droplets of one run (MODEL.md section 3, stages 1, 2, 6).
+    """Deposit, phase change and motion of the steam droplets of one run (docs/model.md#step-order, stages 1, 2, 6).
 
     ``alpha`` is the condensation rate (1/time, decision 5), ``S_a, S_b, S_s`` the
     saturation constants of (2.9) and ``saturation`` its law (``thesis`` or ``buck``,

@@ -1,6 +1,6 @@
 """The water surface: the bottom cell layer holds fixed temperature and vapour.
 
-MODEL.md section 3 and decision 12: T_bottom(x, y) = T_base + a_T n(x, y) and
+docs/model.md#step-order and #bottom-noise: T_bottom(x, y) = T_base + a_T n(x, y) and
 qv_bottom(x, y) = qv_base + a_v n(x, y), with n the emitter noise in [0, 1] (one
 pattern for both: warmer patches of the surface are also the moister ones).  After
 the scalar stage the layer is reset to these values; the vapour this adds is the

@@ -1,7 +1,7 @@
-"""Body forces on the MAC velocity (stage 3 of MODEL.md section 3, before advection).
+"""Body forces on the MAC velocity (stage 3 of docs/model.md#step-order, before advection).
 
 - Buoyancy (2.3), Boussinesq: B = k_b (T - T_a) / T_a along +z, divided by rho
-  (MODEL.md decision 2), applied on the w faces with T averaged from the two cells.
+  (docs/model.md#density), applied on the w faces with T averaged from the two cells.
 - External force f (e.g. wind), a constant acceleration vector, divided by rho.
 - Breeze: a wind blowing through the box.  In sponge layers at both ends of the wind's axis
   (the far field upwind and downwind) the air is relaxed toward the wind velocity U over the
@@ -80,7 +80,7 @@ def _external(u, v, w, fx, fy, fz, dt, px, py):
 
 
 class ExternalForce:
-    """A constant acceleration f / rho on every non-wall face (wind, MODEL.md (2.2))."""
+    """A constant acceleration f / rho on every non-wall face (wind, docs/model.md#equations (2.2))."""
 
     def __init__(self, force, rho: float, grid: MacGrid | None = None):
         self.f = tuple(float(c) / rho for c in force)

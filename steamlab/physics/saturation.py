@@ -1,4 +1,4 @@
-"""Saturation vapour density (MODEL.md eq. 2.9) and the mixing-line check of section 6.
+"""Saturation vapour density (docs/model.md#equations, (2.9)) and the mixing-line check (docs/model.md#why-steam-forms).
 
 Two laws, chosen by ``scene.saturation``:
 
@@ -87,7 +87,7 @@ def mixing_line_supersaturation(T_surface, qv_surface, T_ambient, qv_ambient, S_
     The line mixes the surface state (lam = 0) with the ambient state (lam = 1) linearly
     in both temperature and vapour density: T(lam) = T_s + lam (T_a - T_s),
     q(lam) = q_s + lam (q_a - q_s), sampled at ``n`` equally spaced lam in [0, 1].
-    A positive maximum means that mixing alone makes steam (MODEL.md section 6).
+    A positive maximum means that mixing alone makes steam (docs/model.md#why-steam-forms).
     Returns ``(max_supersaturation, lam_at_max)`` as floats.
     """
     n = int(n)

@@ -33,9 +33,11 @@ allocation per step).  Definitions (grid units):
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass
 
-from steamlab.kernels.jit import jit
+from steamlab.core.stepper import STAGES
+from steamlab.kernels import reductions as red
+from steamlab.kernels.mac import divergence_max
 
 NAMES = {
     "steam_mass": ("1", "total mass of the steam droplets (grid units)"),
@@ -108,191 +110,58 @@ def names_for(units: str) -> dict[str, tuple[str, str]]:
     }
 
 
-STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
 TIMING_NAMES = {f"seconds_{s}": ("s", f"wall time of the {s.replace('_', ' ')} stage") for s in STAGES}
 TIMING_NAMES["seconds_step"] = ("s", "wall time of the whole step")
 TIMING_NAMES["seconds_render"] = ("s", "wall time of rendering and writing this step's frame (0 without a frame)")
 
 
-@jit
-def field_sum(q):
-    s = 0.0
-    for v in q.ravel():
-        s += v
-    return s
+def measure(state, grid, rep, budget, scene, dt: float) -> dict:
+    """The value of every diagnostic of ``NAMES`` after a step (``rep``: its StepReport; ``budget``:
+    the run's WaterBudget, already updated by the step)."""
+    inv_h = 1.0 / grid.h
+    vapor = red.field_sum(state.qv) * grid.cell_volume
+    steam = state.droplets.total_mass()
+    return {
+        "steam_mass": steam,
+        "vapor_mass": vapor,
+        "water_emitted": budget.emitted,
+        "water_outflow": budget.outflow,
+        "water_budget_error": budget.error(vapor + steam),
+        "particle_count": state.droplets.n,
+        "kinetic_energy": red.kinetic_energy(state.u, state.v, state.w, grid.cell_volume),
+        "max_speed": red.max_centre_speed(state.u, state.v, state.w),
+        "cfl": red.max_face_speed(state.u, state.v, state.w) * dt * inv_h,
+        "divergence_max": divergence_max(state.u, state.v, state.w, inv_h),
+        "pressure_iterations": rep.pressure.iterations,
+        "pressure_residual": rep.pressure.residual,
+        "pressure_converged": int(bool(rep.pressure.converged)),
+        "plume_asymmetry": red.plume_asymmetry(state.steam, grid.h),
+        "circulation_index": red.circulation_index(state.u, state.v),
+        "steam_radius": red.steam_radius(state.steam),
+        "nusselt": red.nusselt(state.T, state.w, float(scene.D_t), float(scene.T_a), grid.h),
+        "temperature_mean": red.field_sum(state.T) / grid.ncells,
+        "condensed_mass": rep.condensed,
+        "evaporated_mass": rep.evaporated,
+        "capped_mass": rep.capped,
+        "diffusion_substeps": rep.diffusion_substeps,
+        "solid_face_speed": rep.solid_face_speed,
+        "time_model": state.time,
+    }
 
 
-@jit
-def kinetic_energy(u, v, w, cell_volume):
-    s = 0.0
-    for a in u.ravel():
-        s += a * a
-    for a in v.ravel():
-        s += a * a
-    for a in w.ravel():
-        s += a * a
-    return 0.5 * s * cell_volume
+@dataclass
+class WaterBudget:
+    """The run's water account: W0 the water at the start, the emitted and outflow sums so far."""
 
+    W0: float
+    emitted: float = 0.0
+    outflow: float = 0.0
 
-@jit
-def max_face_speed(u, v, w):
-    m = 0.0
-    for a in u.ravel():
-        m = max(m, abs(a))
-    for a in v.ravel():
-        m = max(m, abs(a))
-    for a in w.ravel():
-        m = max(m, abs(a))
-    return m
+    def add(self, rep) -> None:
+        """Count one step's emitted water and what left (vapour, droplets out, droplets into the water)."""
+        self.emitted += rep.emitted
+        self.outflow += rep.vapor_out + rep.droplets_out + rep.droplets_to_water
 
-
-@jit
-def max_centre_speed(u, v, w):
-    nz, ny, nx = u.shape[0], u.shape[1], u.shape[2] - 1
-    m2 = 0.0
-    for k in range(nz):
-        for j in range(ny):
-            for i in range(nx):
-                a = 0.5 * (u[k, j, i] + u[k, j, i + 1])
-                b = 0.5 * (v[k, j, i] + v[k, j + 1, i])
-                c = 0.5 * (w[k, j, i] + w[k + 1, j, i])
-                s = a * a + b * b + c * c
-                if s != s:
-                    return np.nan  # the NaN guard must see it
-                if s > m2:
-                    m2 = s
-    return np.sqrt(m2)
-
-
-@jit
-def plume_asymmetry(steam, h):
-    nz, ny, nx = steam.shape
-    m = 0.0
-    sx = 0.0
-    sy = 0.0
-    for k in range(nz):
-        for j in range(ny):
-            for i in range(nx):
-                q = steam[k, j, i]
-                m += q
-                sx += q * (i + 0.5)
-                sy += q * (j + 0.5)
-    if m <= 0.0:
-        return 0.0
-    dx = (sx / m - 0.5 * nx) / nx
-    dy = (sy / m - 0.5 * ny) / ny
-    return np.sqrt(dx * dx + dy * dy)
-
-
-@jit
-def steam_radius(steam):
-    nz, ny, nx = steam.shape
-    m = 0.0
-    r = 0.0
-    for k in range(nz):
-        for j in range(ny):
-            dy = (j + 0.5) / ny - 0.5
-            for i in range(nx):
-                q = steam[k, j, i]
-                if q != 0.0:
-                    dx = (i + 0.5) / nx - 0.5
-                    m += q
-                    r += q * np.sqrt(dx * dx + dy * dy)
-    if m <= 0.0:
-        return 0.0
-    return r / m
-
-
-UNIFORM_STEAM_RADIUS = (np.sqrt(2.0) + np.arcsinh(1.0)) / 6.0
-
-
-@jit
-def circulation_index(u, v):
-    nz, ny, nx1 = u.shape
-    nx = nx1 - 1
-    total = 0.0
-    mean_part = 0.0
-    for k in range(nz):
-        su = 0.0
-        for j in range(ny):
-            for i in range(nx):
-                a = 0.5 * (u[k, j, i] + u[k, j, i + 1])
-                su += a
-                total += a * a
-        sv = 0.0
-        for j in range(ny):
-            for i in range(nx):
-                b = 0.5 * (v[k, j, i] + v[k, j + 1, i])
-                sv += b
-                total += b * b
-        U = su / (nx * ny)
-        V = sv / (nx * ny)
-        mean_part += (U * U + V * V) * (nx * ny)
-    if total <= 0.0:
-        return 0.0
-    return mean_part / total
-
-
-@jit
-def nusselt(T, w, D_t, T_a, h):
-    nz, ny, nx = T.shape
-    if nz < 2:
-        return 0.0
-    flux = 0.0
-    ts = 0.0
-    for j in range(ny):
-        for i in range(nx):
-            Tf = 0.5 * (T[0, j, i] + T[1, j, i])
-            flux += w[1, j, i] * (Tf - T_a) - D_t * (T[1, j, i] - T[0, j, i]) / h
-            ts += T[0, j, i]
-    n = nx * ny
-    flux /= n
-    ts /= n
-    H = nz * h
-    ref = D_t * (ts - T_a) / H
-    if ref == 0.0:
-        return 0.0
-    return flux / ref
-
-
-@jit
-def air_vapor(qv):
-    """Vapour in the air, sum of qv over the layers above the surface layer (k >= 1), per h^3."""
-    nz, ny, nx = qv.shape
-    s = 0.0
-    for k in range(1, nz):
-        for j in range(ny):
-            for i in range(nx):
-                s += qv[k, j, i]
-    return s
-
-
-@jit
-def vapor_outflow(u, v, w, qv, h, dt, bs, bt, q_in):
-    """Net vapour carried out of the air column (k >= 1) through open boundaries in one step.
-
-    The open top: sum w qv_top h^2 dt: air leaving takes the top layer's vapour, air
-    entering brings the same value (a back-trace clipped at the top samples the top
-    layer: zero gradient).  Open sides (``bs`` = 2): the outward face velocity times the
-    boundary cell's qv where air leaves, times the room's ``q_in`` where it enters.
-    Walls and periodic sides carry nothing out.
-    """
-    nz, ny, nx = qv.shape
-    s = 0.0
-    if bt == 2:
-        for j in range(ny):
-            for i in range(nx):
-                s += w[nz, j, i] * qv[nz - 1, j, i]
-    if bs == 2:
-        for k in range(1, nz):
-            for j in range(ny):
-                a = u[k, j, nx]
-                s += a * (qv[k, j, nx - 1] if a > 0.0 else q_in)
-                a = u[k, j, 0]
-                s -= a * (qv[k, j, 0] if a < 0.0 else q_in)
-            for i in range(nx):
-                a = v[k, ny, i]
-                s += a * (qv[k, ny - 1, i] if a > 0.0 else q_in)
-                a = v[k, 0, i]
-                s -= a * (qv[k, 0, i] if a < 0.0 else q_in)
-    return s * h * h * dt
+    def error(self, W: float) -> float:
+        """(W - W0 - emitted + outflow) / (W0 + emitted), W the water held now."""
+        return (W - self.W0 - self.emitted + self.outflow) / max(self.W0 + self.emitted, 1e-300)

@@ -2,7 +2,7 @@
 
 Both files grow along an unlimited ``time`` dimension and are synced after every
 record, so a killed run keeps every finished record (netCDF4 behaviour checked in
-DESIGN.md section 6).  Coordinates follow CF and xgcm: cell centres ``x_c, y_c, z_c``
+docs/outputs.md#conventions).  Coordinates follow CF and xgcm: cell centres ``x_c, y_c, z_c``
 and faces ``x_f, y_f, z_f`` with ``c_grid_axis_shift = -0.5``.
 """
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
+from steamlab.core.stepper import STAGES
 
 
 def diagnostics_figure(ds, title: str | None = None):

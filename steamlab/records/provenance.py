@@ -1,4 +1,4 @@
-"""Provenance attributes written into every NetCDF file (DESIGN.md section 2)."""
+"""Provenance attributes written into every NetCDF file (docs/outputs.md#provenance)."""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ Set-up (dimensionless: d = 1, kappa = 1, dT = 1, time in d^2 / kappa; Pr = nu / 
   T_a - 1/2 (top) by the run's diffusion plugin with a Dirichlet
   :class:`~steamlab.diffusion.bc.Boundary` (kappa = 1); the conduction profile
   T_0 = T_a + 1/2 - z is its exact discrete steady state;
-- buoyancy: :class:`steamlab.physics.forces.Buoyancy` (MODEL.md (2.3), Boussinesq) with
+- buoyancy: :class:`steamlab.physics.forces.Buoyancy` (docs/model.md#equations (2.3), Boussinesq) with
   k_b = Ra Pr T_a, rho = 1, so that B = Ra Pr (T - T_a);
 - viscosity: the same diffusion plugin on u, v, w with nu = Pr and its default viscous
   conditions (no-slip plates, periodic sides);
@@ -74,14 +74,14 @@ import numba
 import numpy as np
 from numba import prange
 
+from steamlab.core.build import check_boundaries
 from steamlab.core.grid import MacGrid
 from steamlab.core.registry import build
-from steamlab.core.simulation import check_boundaries
 from steamlab.core.state import State
 from steamlab.diffusion.bc import Boundary
 from steamlab.kernels.jit import jit
+from steamlab.kernels.reductions import kinetic_energy
 from steamlab.physics.forces import Buoyancy
-from steamlab.records.diagnostics import kinetic_energy
 
 RA_C = 1707.762  # rigid-rigid critical Rayleigh number (Chandrasekhar 1961; Reid & Harris 1958)
 K_C = 3.1163  # critical wavenumber times d

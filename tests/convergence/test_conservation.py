@@ -4,7 +4,7 @@ the semi-Lagrangian family's drift in the same flow is measured and reported bes
 The box is closed (side walls and a wall top), the flow a smooth divergence-free
 swirl (a projected sum of a few sine modes, maximum CFL about 0.8), the field a
 Gaussian blob of vapour; 120 steps.  ``python -m pytest -s`` prints the table that
-README.md quotes.
+docs/numerics.md#validation quotes.
 """
 
 from __future__ import annotations

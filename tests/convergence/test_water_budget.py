@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from steamlab.core.simulation import run_simulation
+from steamlab.core.loop import run_simulation
 
 BASE = ["grid.shape=[16,12,14]", "run.steps=300", "run.progress=false", "render=none", "output.fields_every=0"]
 

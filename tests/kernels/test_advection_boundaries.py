@@ -105,7 +105,7 @@ def test_muscl_conserves_the_total_in_a_closed_periodic_box():
 @pytest.mark.parametrize("name", names("advection"))
 def test_every_scheme_declares_or_is_refused(name):
     """A scheme that does not declare periodic sides is refused by build_run with a clear message."""
-    from steamlab.core.simulation import check_boundaries
+    from steamlab.core.build import check_boundaries
 
     cls = info("advection", name).cls
     g = MacGrid(4, 4, 4, sides="periodic")

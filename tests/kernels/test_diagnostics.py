@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from steamlab.core.grid import MacGrid
-from steamlab.records import diagnostics as dg
+from steamlab.kernels import reductions as dg
 
 
 def test_steam_radius_uniform_centre_and_walls():

@@ -390,8 +390,8 @@ def test_none_copies_any_location():
 
 
 def test_viscosity_in_the_stepper_is_off_at_nu_0_and_damps_when_on(compose):
+    from steamlab.core.build import build_run
     from steamlab.core.config import ConfigError
-    from steamlab.core.simulation import build_run
 
     base = [
         "grid.shape=[10,8,12]",

@@ -1,4 +1,4 @@
-"""Drag integrators (MODEL.md decision 1): exact relaxation, stiffness, beta != 1, forward Euler."""
+"""Drag integrators (docs/model.md#drag-sign): exact relaxation, stiffness, beta != 1, forward Euler."""
 
 import numpy as np
 import pytest

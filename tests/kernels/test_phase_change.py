@@ -1,4 +1,5 @@
-"""Phase change (MODEL.md 2.8-2.9, decisions 5 and 6), saturation and the counter-based RNG."""
+"""Phase change (docs/model.md#equations (2.8)-(2.9), #phase-change-rate, #particle-mass), saturation
+and the counter-based RNG."""
 
 import math
 

@@ -96,7 +96,7 @@ def test_buck_refuses_temperatures_that_are_not_kelvin(compose):
 def test_a_physical_run_makes_steam_and_keeps_its_budget(compose, tmp_path):
     import xarray as xr
 
-    from steamlab.core.simulation import run_simulation
+    from steamlab.core.loop import run_simulation
 
     cfg = compose(
         [

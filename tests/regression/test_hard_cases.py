@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from steamlab.core.simulation import build_run
-from steamlab.records import diagnostics as dg
+from steamlab.core.build import build_run
+from steamlab.kernels import reductions as dg
 
 SMALL = ["grid.shape=[14,12,16]", "run.progress=false", "render=none"]
 
@@ -83,7 +83,7 @@ def test_stiff_drag_exponential_stable_explicit_refused(compose):
 
 
 def test_alpha_dt_above_one_is_capped_and_conserves_water(compose):
-    """alpha dt = 5: the condensed fraction is capped at 1 (MODEL.md decision 5), so vapour never
+    """alpha dt = 5: the condensed fraction is capped at 1 (docs/model.md#phase-change-rate), so vapour never
     goes negative and the budget still closes."""
     run, _, budget = _run(compose, 80, ["scene.alpha=50.0"])
     assert run.state.qv.min() >= 0.0

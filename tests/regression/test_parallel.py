@@ -8,7 +8,7 @@ import numba
 import numpy as np
 import pytest
 
-from steamlab.core.simulation import build_run
+from steamlab.core.build import build_run
 
 FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")
 SCENE = ["grid.shape=[20,18,24]", "run.progress=false", "render=none"]

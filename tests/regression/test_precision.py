@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from steamlab.core.simulation import build_run
-from steamlab.records import diagnostics as dg
+from steamlab.core.build import build_run
+from steamlab.kernels import reductions as dg
 
 SMALL = ["grid.shape=[16,16,20]", "run.progress=false", "render=none"]
 FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")

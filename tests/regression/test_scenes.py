@@ -1,4 +1,4 @@
-"""Scenes carry Table 3.1 exactly, and their open values make steam (MODEL.md section 6)."""
+"""Scenes carry Table 3.1 exactly, and their open values make steam (docs/model.md#why-steam-forms)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 
 from steamlab.physics.saturation import mixing_line_supersaturation, saturation_density_np
 
-# Table 3.1 of the thesis, as printed (MODEL.md section 4)
+# Table 3.1 of the thesis, as printed (docs/model.md#table-3-1)
 TABLE_3_1 = {
     "fig3_1": dict(
         rho=1.0, k_b=1.5, T_a=1.0, C_D=0.07, beta=1.3, T_bottom=2.0, qv_bottom=0.5, qv_bottom_noise=1.0, noise="perlin"
@@ -75,8 +75,8 @@ def test_every_scene_file_is_found():
 def test_every_scene_runs_and_keeps_its_water(compose, scene):
     """Each scene file (a new one is picked up by its name) builds with its own plugins, runs 40
     steps on a small grid with finite fields, makes vapour move and closes its water budget."""
-    from steamlab.core.simulation import build_run
-    from steamlab.records import diagnostics as dg
+    from steamlab.core.build import build_run
+    from steamlab.kernels import reductions as dg
 
     run = build_run(compose([f"scene={scene}", "grid.shape=[16,12,16]", "render=none", "run.progress=false"]))
     st, s = run.stepper, run.state

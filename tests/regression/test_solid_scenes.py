@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from steamlab.core.simulation import build_run
+from steamlab.core.build import build_run
+from steamlab.kernels import reductions as dg
 from steamlab.physics.solids import max_closed_face_speed
-from steamlab.records import diagnostics as dg
 
 
 def _check_run(compose, overrides, steps):

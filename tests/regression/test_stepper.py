@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from steamlab.core.simulation import build_run, run_simulation
+from steamlab.core.build import build_run
+from steamlab.core.loop import run_simulation
 
 FIELDS = ("T", "qv", "steam", "p", "u", "v", "w")
 SMALL = ["grid.shape=[12,10,14]", "run.progress=false"]
@@ -125,7 +126,7 @@ def test_water_budget_closes_without_flow(compose, tmp_path):
 
 
 def test_blow_up_stops_with_field_step_and_keeps_files(compose, tmp_path):
-    from steamlab.core.simulation import SimulationError
+    from steamlab.core.guard import SimulationError
 
     cfg = compose(SMALL + ["run.steps=20", "scene.k_b=1e306", "output.fields_every=1"])
     with pytest.raises(SimulationError) as e:

@@ -1,0 +1,144 @@
+"""Building a run from a config: validate it, build the grid, the state and every plugin, and
+check what the plugins can do against what the scene asks for, before any file is written."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from steamlab.core.config import ConfigError, validate
+from steamlab.core.grid import MacGrid
+from steamlab.core.registry import build
+from steamlab.core.state import State
+from steamlab.core.stepper import Stepper
+from steamlab.physics.solids import SolidsError, build_solids
+from steamlab.records.checkpoint import load_checkpoint, restore
+
+
+@dataclass
+class Run:
+    """A built run: config, grid, state, stepper, all validated, nothing written yet."""
+
+    cfg: DictConfig
+    grid: MacGrid
+    state: State
+    stepper: Stepper
+    render: object
+    checkpoint: dict | None = None  # the loaded run.resume checkpoint, checked against this run
+
+
+def build_run(cfg: DictConfig) -> Run:
+    """Validate ``cfg`` and build grid, state and plugins; raises on bad input, writes nothing."""
+    validate(cfg)
+    g = cfg.grid
+    grid = MacGrid.from_shape(g.shape, g.h, g.sides, g.top)
+    dt = float(cfg.run.dt)
+    sc = cfg.scene
+    capacity = int(sc.max_particles) if sc.terms.particles else 0
+    dtype = np.dtype(str(cfg.run.precision)).type
+    state = State(grid, capacity, dtype)
+    try:
+        geometry = build_solids(sc, grid)  # the solids and the water's footprint, or None
+    except SolidsError as exc:
+        raise ConfigError(str(exc)) from None
+    solids = geometry if geometry is not None and geometry.count else None  # what the plugins must honour
+    ctx = dict(grid=grid, dt=dt, dtype=dtype, solids=solids)
+    advection = build("advection", cfg.advection, **ctx)
+    diffusion = build("diffusion", cfg.diffusion, **ctx)
+    pressure = build("pressure", cfg.pressure, **ctx)
+    noise = build("noise", cfg.noise, seed=int(cfg.seed), **ctx)
+    drag = build("drag", cfg.drag, C_D=float(sc.C_D), beta=float(sc.beta), **ctx)
+    render = build(
+        "render",
+        cfg.render,
+        scene_extinction=float(sc.extinction),
+        solid=None if solids is None else solids.cell,
+        **ctx,
+    )
+    for kind, plugin in (("advection", advection), ("diffusion", diffusion), ("pressure", pressure)):
+        check_boundaries(kind, cfg[kind].name, plugin, grid)
+        if solids is not None:
+            check_solids(kind, cfg[kind].name, plugin)
+    stepper = Stepper(
+        grid,
+        sc,
+        state,
+        advection=advection,
+        diffusion=diffusion,
+        pressure=pressure,
+        noise=noise,
+        drag=drag,
+        seed=int(cfg.seed),
+        solids=geometry,
+    )
+    stepper.check(dt)
+    ck = None
+    if cfg.run.get("resume"):
+        ck = load_resume(cfg)
+        restore(state, ck)  # refuses a mismatched grid, precision or droplet capacity now
+    return Run(cfg, grid, state, stepper, render, ck)
+
+
+def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
+    """Refuse a plugin that does not handle the grid's boundary kinds (class attributes
+    ``SIDES`` and ``TOPS``; a plugin without them handles side walls and an open top)."""
+    sides = getattr(plugin, "SIDES", ("wall",))
+    tops = getattr(plugin, "TOPS", ("open",))
+    if grid.sides not in sides:
+        raise ValueError(f"{kind}={name} does not support grid.sides={grid.sides}; it supports: {', '.join(sides)}")
+    if grid.top not in tops:
+        raise ValueError(f"{kind}={name} does not support grid.top={grid.top}; it supports: {', '.join(tops)}")
+
+
+def check_solids(kind: str, name: str, plugin) -> None:
+    """Refuse a plugin that cannot honour solid obstacles (class attribute ``SOLIDS = True``)."""
+    if getattr(plugin, "SOLIDS", False):
+        return
+    from steamlab.core.registry import info, names
+
+    able = [n for n in names(kind) if getattr(info(kind, n).cls, "SOLIDS", False)]
+    raise ValueError(
+        f"{kind}={name} does not honour solid obstacles (scene.solids); the {kind} plugins that do: "
+        f"{', '.join(able) or 'none'}"
+    )
+
+
+# what must match between a checkpoint's run and the run resuming it (the rest, such as
+# run.steps and the output schedule, may change)
+RESUME_KEYS = (
+    "grid",
+    "scene",
+    "advection",
+    "diffusion",
+    "pressure",
+    "noise",
+    "drag",
+    "seed",
+    "run.dt",
+    "run.precision",
+)
+
+
+def load_resume(cfg) -> dict:
+    """The checkpoint named by ``run.resume``, after checking that it can continue this run:
+    the same numerics (``RESUME_KEYS``) and a step before ``run.steps``; else ValueError."""
+    ck = load_checkpoint(cfg.run.resume)
+    old = OmegaConf.create(ck["config"])
+    for key in RESUME_KEYS:
+        a = OmegaConf.select(old, key)
+        b = OmegaConf.select(cfg, key)
+        a = OmegaConf.to_container(a) if OmegaConf.is_config(a) else a
+        b = OmegaConf.to_container(b) if OmegaConf.is_config(b) else b
+        if a != b:
+            raise ValueError(
+                f"run.resume={cfg.run.resume}: the checkpoint was made with {key}={a}, this run has "
+                f"{key}={b}; a resumed run must keep {', '.join(RESUME_KEYS)}"
+            )
+    if ck["step"] >= int(cfg.run.steps):
+        raise ValueError(
+            f"run.resume={cfg.run.resume}: the checkpoint is at step {ck['step']}, so run.steps="
+            f"{cfg.run.steps} leaves nothing to run; give run.steps > {ck['step']}"
+        )
+    return ck

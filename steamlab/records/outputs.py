@@ -1,0 +1,147 @@
+"""What a run writes while it steps, as objects the run loop calls on their schedules
+(steamlab.core.loop): the diagnostics record, the field snapshots, the frames, the checkpoints,
+``result.json`` and the diagnostics plot.  Each has ``start(sim)``, ``due(n)``, ``write(sim, n)``
+and ``finish(sim, ok)``; ``finish`` runs also when the run fails, so what was written stays readable."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from pathlib import Path
+
+from steamlab.records.checkpoint import save_checkpoint
+from steamlab.records.frames import frame_path, make_animation, write_frame
+from steamlab.records.netcdf import DiagnosticsWriter, FieldsWriter
+
+log = logging.getLogger("steamlab")
+
+
+def write_result(out_dir: Path, result: dict) -> None:
+    """Write result.json atomically (a temporary file renamed), so it is never half-written."""
+    p = Path(out_dir) / "result.json"
+    tmp = p.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(result, indent=2, sort_keys=True, default=str))
+    os.replace(tmp, p)
+
+
+class Output:
+    """An output on a schedule: every ``every`` steps (0: never)."""
+
+    every = 0
+
+    def start(self, sim) -> None:
+        pass
+
+    def due(self, n: int) -> bool:
+        return self.every > 0 and n % self.every == 0
+
+    def write(self, sim, n: int) -> None:
+        pass
+
+    def finish(self, sim, ok: bool) -> None:
+        pass
+
+
+class Frames(Output):
+    """A ray-cast frame every ``output.frames_every`` steps (times into ``seconds_render``), the
+    animation at the end."""
+
+    def __init__(self, renderer, every: int, out_dir: Path):
+        self.renderer, self.every, self.out_dir = renderer, every, out_dir
+        self.dir = out_dir / "frames"
+
+    def write(self, sim, n: int) -> None:
+        t0 = time.perf_counter()
+        image = self.renderer.render(sim.grid, sim.state.steam, sim.state.droplets)
+        write_frame(image, frame_path(self.dir, sim.state.step))
+        sim.values["seconds_render"] = time.perf_counter() - t0
+
+    def finish(self, sim, ok: bool) -> None:
+        if ok:
+            anim = make_animation(self.dir, self.out_dir)
+            sim.result["animation"] = anim.name if anim else None
+
+
+class Diagnostics(Output):
+    """One synced record of every diagnostic per step in ``diagnostics.nc``."""
+
+    every = 1
+
+    def __init__(self, path: Path, names: dict, attrs: dict, time_units: str):
+        self.writer = DiagnosticsWriter(path, names, attrs, time_units=time_units)
+
+    def write(self, sim, n: int) -> None:
+        self.writer.write(sim.state.step, sim.state.time, sim.values)
+
+    def finish(self, sim, ok: bool) -> None:
+        self.writer.close()
+
+
+class Fields(Output):
+    """Snapshots in ``fields.nc``: at the first step, every ``output.fields_every`` and at the end."""
+
+    def __init__(self, path: Path, grid, attrs: dict, units: str, solid, every: int, last: int):
+        self.writer = FieldsWriter(path, grid, attrs, units=units, solid=solid)
+        self.every, self.last = every, last
+
+    def start(self, sim) -> None:
+        self.writer.write(sim.state)
+
+    def due(self, n: int) -> bool:
+        return super().due(n) and n != self.last  # the last one is written by finish
+
+    def write(self, sim, n: int) -> None:
+        self.writer.write(sim.state)
+
+    def finish(self, sim, ok: bool) -> None:
+        if ok and sim.last >= sim.first:
+            self.writer.write(sim.state)
+        self.writer.close()
+
+
+class Checkpoints(Output):
+    """A checkpoint every ``output.checkpoint_every`` steps (steamlab.records.checkpoint), named in
+    result.json as ``last_checkpoint``."""
+
+    def __init__(self, out_dir: Path, every: int, cfg_yaml: str):
+        self.out_dir, self.every, self.cfg_yaml = out_dir, every, cfg_yaml
+
+    def write(self, sim, n: int) -> None:
+        b = sim.budget
+        path = save_checkpoint(
+            self.out_dir, sim.state, {"W0": b.W0, "emitted": b.emitted, "outflow": b.outflow}, self.cfg_yaml
+        )
+        sim.result["last_checkpoint"] = str(path)
+        write_result(self.out_dir, sim.result)
+
+
+class ResultFile(Output):
+    """``result.json``: "running" from the start (a run killed later leaves this, not nothing), then
+    the status, the final diagnostics and the timings."""
+
+    def __init__(self, out_dir: Path):
+        self.out_dir = out_dir
+
+    def start(self, sim) -> None:
+        write_result(self.out_dir, sim.result)
+
+    def finish(self, sim, ok: bool) -> None:
+        write_result(self.out_dir, sim.result)
+
+
+class DiagnosticsPlot(Output):
+    """``diagnostics.png`` at the end of a run that made at least one step."""
+
+    def __init__(self, out_dir: Path, title: str):
+        self.out_dir, self.title = out_dir, title
+
+    def finish(self, sim, ok: bool) -> None:
+        if sim.result["steps_completed"] > 0:
+            try:
+                from steamlab.records.plots import save_diagnostics_plot
+
+                save_diagnostics_plot(self.out_dir / "diagnostics.nc", self.out_dir / "diagnostics.png", self.title)
+            except Exception as exc:  # a plot must never cost a run its results
+                log.warning("diagnostics.png not written: %s", exc)
