@@ -1,12 +1,8 @@
-"""Console scripts.  ``steamlab [overrides]``: one run (``-m`` for a multirun).
-
-Nothing else imports this module.
-"""
+"""``steamlab [overrides]``: one run (``-m`` for a multirun); exit 2 on bad input, 3 on an unstable run."""
 
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from pathlib import Path
 
@@ -143,91 +139,6 @@ def main() -> None:
         print(f"steamlab: bad configuration: {msg}", file=sys.stderr)
         raise SystemExit(2)
     _hydra_main()
-
-
-def render_main(argv=None) -> None:
-    """``steamlab-render RUN_DIR_OR_FIELDS_NC [render overrides]``: re-render saved fields."""
-    import argparse
-
-    ap = argparse.ArgumentParser(
-        prog="steamlab-render",
-        description="Render the steam of a saved fields.nc (or a run directory) to PNG frames and an "
-        "animation, with any render settings, without re-simulating.",
-    )
-    ap.add_argument("source", help="a run directory or its fields.nc")
-    ap.add_argument(
-        "overrides",
-        nargs="*",
-        help="render settings as Hydra overrides, e.g. render.width=256 render.g=0.6 (render=raycast is implied)",
-    )
-    ap.add_argument("--out", default=None, help="output directory (default: <run dir>/render)")
-    ap.add_argument("--fps", type=int, default=12, help="animation frames per second (default 12)")
-    a = ap.parse_args(argv)
-    from steamlab.records.render_saved import render_saved
-
-    try:
-        out = render_saved(Path(a.source), a.overrides, Path(a.out) if a.out else None, a.fps)
-    except (ConfigError, PluginError, ValueError, FileNotFoundError) as exc:
-        print(f"steamlab-render: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
-    print(f"frames and animation in {out}")
-
-
-def plugins_main(argv=None) -> None:
-    """``steamlab-plugins [KIND] [--json]``: every registered plugin with its parameters and defaults."""
-    import argparse
-    import json
-
-    from steamlab.api import format_plugins, plugins
-    from steamlab.core.registry import KINDS
-
-    ap = argparse.ArgumentParser(
-        prog="steamlab-plugins",
-        description="List every registered plugin (built-in and from installed packages) "
-        "with its parameters and their defaults.",
-    )
-    ap.add_argument("kind", nargs="?", choices=KINDS, help="only this kind")
-    ap.add_argument("--json", action="store_true", help="print JSON instead of text")
-    a = ap.parse_args(argv)
-    listing = plugins(a.kind)
-    try:
-        print(json.dumps(listing, indent=2, default=str) if a.json else format_plugins(listing))
-        sys.stdout.flush()
-    except BrokenPipeError:  # `steamlab-plugins | head`: the reader left; say nothing more
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-
-
-def export_main(argv=None) -> None:
-    """``steamlab-export RUN_DIR --vdb``: the saved frames as OpenVDB files for Blender and Houdini."""
-    import argparse
-
-    from steamlab.records.vdb import GRIDS, VdbUnavailable, export_vdb
-
-    ap = argparse.ArgumentParser(
-        prog="steamlab-export",
-        description="Export a run's saved frames (fields.nc) to the tools artists use: --vdb writes one "
-        "OpenVDB file per frame with the float grids density (the steam), temperature and vapor.",
-    )
-    ap.add_argument("source", help="a run directory or its fields.nc")
-    ap.add_argument("--vdb", action="store_true", help="write OpenVDB files (the one format so far)")
-    ap.add_argument("--out", default=None, help="output directory (default: <run dir>/vdb)")
-    ap.add_argument(
-        "--grids", default=",".join(GRIDS), help=f"comma-separated grids to write, of {', '.join(GRIDS)} (default: all)"
-    )
-    a = ap.parse_args(argv)
-    if not a.vdb:
-        ap.error("choose a format: --vdb")
-    try:
-        paths = export_vdb(
-            Path(a.source), Path(a.out) if a.out else None, tuple(g for g in a.grids.split(",") if g), isolate=False
-        )  # this process does nothing else
-    except (ValueError, FileNotFoundError, VdbUnavailable, OSError) as exc:
-        print(f"steamlab-export: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
-    if not paths:
-        print("steamlab-export: fields.nc holds no frame", file=sys.stderr)
-        raise SystemExit(2)
-    print(f"{len(paths)} VDB files in {paths[0].parent} ({paths[0].name} ... {paths[-1].name})")
 
 
 if __name__ == "__main__":

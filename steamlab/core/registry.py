@@ -36,7 +36,8 @@ class PluginInfo:
 
     @property
     def doc(self) -> str:
-        return (self.cls.__doc__ or "").strip().splitlines()[0] if self.cls.__doc__ else ""
+        """The docstring's first paragraph, on one line."""
+        return " ".join((self.cls.__doc__ or "").strip().split("\n\n")[0].split())
 
 
 _REGISTRY: dict[str, dict[str, PluginInfo]] = {k: {} for k in KINDS}

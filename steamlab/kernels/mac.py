@@ -15,6 +15,12 @@ Reductions (sums, maxima) are deterministic for any numba thread count: every
 k-slab is reduced serially into ``partial[k]`` inside a ``prange`` over k, then the
 partials are added serially in k order (each row in a fixed order, see
 :func:`row_dot`).  ``partial`` is a preallocated float64 array of length >= nz.
+
+This is the one place of the operator A: its row (:func:`laplacian_row_bc`), its diagonal
+(:func:`diagonal_cell_bc`), A x with x . A x (:func:`laplacian_apply_bc`) and the residual
+b - A x (:func:`residual_bc`); the pressure solvers and :mod:`steamlab.kernels.krylov` use these.
+Kernels with a ``_ser`` / ``_par`` pair run the same per-slab code serially on arrays of at
+most :data:`SERIAL_CELLS` cells and parallel over k above, with the same order of reduction.
 """
 
 from __future__ import annotations
@@ -23,6 +29,12 @@ import numpy as np
 from numba import prange
 
 from steamlab.kernels.jit import jit
+
+# Arrays of at most this many cells are swept by serial loops: a parallel region costs more
+# than the work there (and far more when the cores are shared: a region then waits for a
+# descheduled thread).  Serial and parallel drivers run the same per-slab code, in the
+# same order of reduction, so the results do not depend on the choice or the thread count.
+SERIAL_CELLS = 4096
 
 
 @jit
@@ -152,6 +164,36 @@ def cg_update(x, r, s, q, alpha, partial):
             acc += row_dot(r, r, k, j)
         partial[k] = acc
     return sum_partials(partial, nz)
+
+
+@jit(parallel=True)
+def _fill_par(a, value):
+    for k in prange(a.shape[0]):
+        a[k] = value
+
+
+@jit
+def fill(a, value):
+    """``a[...] = value`` (serial on small arrays, see SERIAL_CELLS)."""
+    if a.size <= SERIAL_CELLS:
+        a[...] = value
+    else:
+        _fill_par(a, value)
+
+
+@jit(parallel=True)
+def _copy_par(src, dst):
+    for k in prange(src.shape[0]):
+        dst[k] = src[k]
+
+
+@jit
+def copy_into(src, dst):
+    """``dst[...] = src`` (serial on small arrays, see SERIAL_CELLS)."""
+    if src.size <= SERIAL_CELLS:
+        dst[...] = src
+    else:
+        _copy_par(src, dst)
 
 
 @jit(parallel=True)
@@ -302,22 +344,62 @@ def laplacian_apply_bc(x, out, bx, by, bt, partial):
     return sum_partials(partial, nz)
 
 
+@jit(inline="always")
+def _residual_slab(b, x, r, k, bx, by, bt):
+    ny, nx = x.shape[1], x.shape[2]
+    acc = 0.0
+    for j in range(ny):
+        laplacian_row_bc(x, r, k, j, bx, by, bt)
+        for i in range(nx):
+            r[k, j, i] = b[k, j, i] - r[k, j, i]
+        acc += row_dot(r, r, k, j)
+    return acc
+
+
+@jit(parallel=True)
+def _residual_par(b, x, r, bx, by, bt, partial):
+    for k in prange(x.shape[0]):
+        partial[k] = _residual_slab(b, x, r, k, bx, by, bt)
+
+
+@jit
+def _residual_ser(b, x, r, bx, by, bt, partial):
+    for k in range(x.shape[0]):
+        partial[k] = _residual_slab(b, x, r, k, bx, by, bt)
+
+
+@jit
+def residual_bc(b, x, r, bx, by, bt, partial):
+    """``r = b - A x``; returns ||r||^2, deterministic (serial on small grids, see SERIAL_CELLS)."""
+    if x.size <= SERIAL_CELLS:
+        _residual_ser(b, x, r, bx, by, bt, partial)
+    else:
+        _residual_par(b, x, r, bx, by, bt, partial)
+    return sum_partials(partial, x.shape[0])
+
+
+@jit(inline="always")
+def diagonal_cell_bc(i, j, k, nx, ny, nz, bx, by, bt):
+    """A's diagonal at cell (k, j, i): neighbouring cells plus open ghosts (a periodic self-link of
+    a one-cell axis counts, as it does in :func:`laplacian_row_bc`)."""
+    d = 0.0
+    d += 1.0 if (i > 0 or bx != 0) else 0.0
+    d += 1.0 if (i < nx - 1 or bx != 0) else 0.0
+    d += 1.0 if (j > 0 or by != 0) else 0.0
+    d += 1.0 if (j < ny - 1 or by != 0) else 0.0
+    d += 1.0 if k > 0 else 0.0
+    d += 1.0 if (k < nz - 1 or bt == 2) else 0.0
+    return d
+
+
 @jit(parallel=True)
 def laplacian_diagonal_bc(d, bx, by, bt):
-    """``d`` = the diagonal of A: neighbouring cells plus open ghosts (a periodic self-link of a
-    one-cell axis counts, as it does in :func:`laplacian_row_bc`)."""
+    """``d`` = the diagonal of A (:func:`diagonal_cell_bc`) at every cell."""
     nz, ny, nx = d.shape
     for k in prange(nz):
         for j in range(ny):
             for i in range(nx):
-                c = 0
-                c += 1 if k > 0 else 0
-                c += 1 if (k < nz - 1 or bt == 2) else 0
-                c += 1 if (i > 0 or bx != 0) else 0
-                c += 1 if (i < nx - 1 or bx != 0) else 0
-                c += 1 if (j > 0 or by != 0) else 0
-                c += 1 if (j < ny - 1 or by != 0) else 0
-                d[k, j, i] = c
+                d[k, j, i] = diagonal_cell_bc(i, j, k, nx, ny, nz, bx, by, bt)
 
 
 @jit(parallel=True)

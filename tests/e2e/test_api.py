@@ -68,7 +68,7 @@ def test_plugins_lists_every_registered_plugin_with_its_config_defaults():
 
 
 def test_plugins_on_the_command_line():
-    exe = [sys.executable, "-c", "from steamlab.cli.run import plugins_main; plugins_main()"]
+    exe = [sys.executable, "-c", "from steamlab.cli.plugins import plugins_main; plugins_main()"]
     env = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
     text = subprocess.run(exe, capture_output=True, text=True, env=env, timeout=300, check=True).stdout
     for kind in KINDS:

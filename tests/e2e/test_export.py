@@ -25,7 +25,8 @@ GRIDS = {"density": "steam", "temperature": "temperature", "vapor": "vapor"}
 
 
 def _cli(module_main, *args, cwd=None):
-    exe = [sys.executable, "-c", f"from steamlab.cli.run import {module_main}; {module_main}()"]
+    module = {"main": "run", "export_main": "export"}[module_main]
+    exe = [sys.executable, "-c", f"from steamlab.cli.{module} import {module_main}; {module_main}()"]
     return subprocess.run(exe + list(args), capture_output=True, text=True, env=ENV, timeout=900, cwd=cwd)
 
 

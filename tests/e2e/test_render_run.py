@@ -44,7 +44,7 @@ def test_run_renders_frames_animation_and_plot_then_rerenders(tmp_path):
     res = json.loads((out / "result.json").read_text())
     assert res["animation"] in ("steam.mp4", "steam.gif")
     r = run(
-        ["from steamlab.cli.run import render_main; render_main()", str(out), "render.width=24", "render.height=20"],
+        ["from steamlab.cli.render import render_main; render_main()", str(out), "render.width=24", "render.height=20"],
         tmp_path,
     )
     assert r.returncode == 0, r.stderr[-3000:]
