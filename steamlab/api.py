@@ -65,7 +65,7 @@ def _param_rows(params_cls, values: dict) -> dict:
 
 def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
     """Every registered plugin, by kind and name: its one-line ``doc``, its ``module``, whether it
-    honours solid obstacles (``solids``, its class attribute ``SOLIDS``; a scene with solids needs it
+    honours solid obstacles (``solids``, of its ``capabilities``; a scene with solids needs it
     of its advection, diffusion and pressure) and its ``params`` ({name: {"type", "default"}}), the
     defaults being those of its config file
     (``conf/<kind>/<name>.yaml``, or a third-party package's), as ``steamlab <kind>=<name>``
@@ -76,6 +76,7 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
     from omegaconf import OmegaConf
 
     from steamlab.core.config import store
+    from steamlab.core.protocols import capabilities
     from steamlab.core.registry import KINDS, PluginError, info, names
 
     if kind is not None and kind not in KINDS:
@@ -96,7 +97,7 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
                     "doc": pi.doc,
                     "module": pi.cls.__module__,
                     "params": _param_rows(pi.params, values),
-                    "solids": bool(getattr(pi.cls, "SOLIDS", False)),
+                    "solids": capabilities(pi.cls).solids,
                 }
     GlobalHydra.instance().clear()
     return out

@@ -10,7 +10,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from steamlab.core.config import ConfigError, validate
 from steamlab.core.grid import MacGrid
-from steamlab.core.registry import build
+from steamlab.core.protocols import capabilities
+from steamlab.core.registry import build, info, names
 from steamlab.core.state import State
 from steamlab.core.stepper import Stepper
 from steamlab.physics.solids import SolidsError, build_solids
@@ -82,10 +83,9 @@ def build_run(cfg: DictConfig) -> Run:
 
 
 def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
-    """Refuse a plugin that does not handle the grid's boundary kinds (class attributes
-    ``SIDES`` and ``TOPS``; a plugin without them handles side walls and an open top)."""
-    sides = getattr(plugin, "SIDES", ("wall",))
-    tops = getattr(plugin, "TOPS", ("open",))
+    """Refuse a plugin that does not handle the grid's boundary kinds (its capabilities)."""
+    caps = capabilities(plugin)
+    sides, tops = caps.sides, caps.tops
     if grid.sides not in sides:
         raise ValueError(f"{kind}={name} does not support grid.sides={grid.sides}; it supports: {', '.join(sides)}")
     if grid.top not in tops:
@@ -93,12 +93,10 @@ def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:
 
 
 def check_solids(kind: str, name: str, plugin) -> None:
-    """Refuse a plugin that cannot honour solid obstacles (class attribute ``SOLIDS = True``)."""
-    if getattr(plugin, "SOLIDS", False):
+    """Refuse a plugin that cannot honour solid obstacles (``capabilities(plugin).solids``)."""
+    if capabilities(plugin).solids:
         return
-    from steamlab.core.registry import info, names
-
-    able = [n for n in names(kind) if getattr(info(kind, n).cls, "SOLIDS", False)]
+    able = [n for n in names(kind) if capabilities(info(kind, n).cls).solids]
     raise ValueError(
         f"{kind}={name} does not honour solid obstacles (scene.solids); the {kind} plugins that do: "
         f"{', '.join(able) or 'none'}"

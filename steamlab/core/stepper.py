@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 
 from steamlab.core.grid import MacGrid
-from steamlab.core.protocols import SolveStats
+from steamlab.core.protocols import SolveStats, capabilities
 from steamlab.core.state import State
 from steamlab.kernels import reductions as dg
 from steamlab.kernels.jit import jit
@@ -98,7 +98,7 @@ class Stepper:
         # schemes that know no inflow still run every other box)
         open_sides = grid.sides == "open"
         self.open_box = open_sides or grid.top == "open"
-        self.conservative = bool(getattr(advection, "CONSERVATIVE", False))
+        self.conservative = capabilities(advection).conservative
         self.inflow_T = {"inflow": float(scene.T_a)} if open_sides else {}
         self.inflow_qv = {"inflow": float(scene.qv_ambient)} if open_sides else {}
         self.particles = bool(terms.particles)
