@@ -132,9 +132,34 @@ def bad_group_override(args: list[str]) -> str | None:
     return None
 
 
+# Hydra's launchers that live in extras: the package that brings each, and the extra
+LAUNCHER_EXTRAS = {
+    "submitit_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher", "submitit"),
+    "submitit_local": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher", "submitit"),
+    "ray": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher", "ray"),
+}
+
+
+def missing_launcher(args: list[str]) -> str | None:
+    """The message for ``hydra/launcher=NAME`` whose package is not installed (Hydra would answer
+    that the config is not found, without saying what to install); None if it is there."""
+    import importlib.util
+
+    for a in args:
+        key, _, name = a.lstrip("+").partition("=")
+        if key == "hydra/launcher" and name in LAUNCHER_EXTRAS:
+            module, package, extra = LAUNCHER_EXTRAS[name]
+            if importlib.util.find_spec(module) is None:
+                return (
+                    f"{a} needs the launcher {package}, which is not installed: pip install 'steamlab[{extra}]' "
+                    f"(from a checkout: pip install '.[{extra}]'); hydra/launcher=joblib comes with steamlab"
+                )
+    return None
+
+
 def main() -> None:
     """``steamlab``: the main job (Hydra app)."""
-    msg = bad_group_override(sys.argv[1:])
+    msg = bad_group_override(sys.argv[1:]) or missing_launcher(sys.argv[1:])
     if msg:
         print(f"steamlab: bad configuration: {msg}", file=sys.stderr)
         raise SystemExit(2)

@@ -167,3 +167,23 @@ def test_unwritable_output_dir_fails_at_once_naming_the_key(tmp_path):
     assert r.returncode == 2
     assert "output.dir" in r.stderr and "not writable" in r.stderr and str(blocker) in r.stderr
     assert "Traceback" not in r.stderr + r.stdout
+
+
+def test_a_launcher_from_an_extra_names_the_extra_when_missing(tmp_path):
+    import importlib.util
+
+    if importlib.util.find_spec("hydra_plugins.hydra_submitit_launcher") is not None:
+        pytest.skip("hydra-submitit-launcher is installed here")
+    r = steamlab(
+        "-m", "hydra/launcher=submitit_local", "run.steps=2", f"hydra.sweep.dir={tmp_path / 'm'}", cwd=tmp_path
+    )
+    assert r.returncode == 2
+    assert "hydra-submitit-launcher" in r.stderr and "steamlab[submitit]" in r.stderr
+    assert "Traceback" not in r.stderr + r.stdout
+    assert not (tmp_path / "m").exists()
+
+
+def test_the_joblib_launcher_comes_with_the_base_install():
+    from importlib.metadata import requires
+
+    assert any(req.startswith("hydra-joblib-launcher") and "extra" not in req for req in requires("steamlab"))
