@@ -539,7 +539,7 @@ def poisson(n: int, tol: float = 1e-6, repeats: int = 3) -> dict:
         ws.b[...] = b
         p[...] = 0.0
         t0 = time.perf_counter()
-        it, _ = ws.solve(p, float(bf @ bf), solver.params)
+        it, _ = solver.solve(ws, p, float(bf @ bf))
         times.append(time.perf_counter() - t0)
     out.update(mgpcg_solve_ms=1e3 * float(np.median(times[1:])), mgpcg_iterations=int(it), mgpcg_residual=rel(p))
     # steamlab fft, the whole project

@@ -1,9 +1,4 @@
-# IC(0)-preconditioned CG on the masked matrix: the solver that honours solid obstacles (scene.solids)
+# The old name of masked_mic0 (kept for existing configs and command lines): selects exactly masked_mic0
 defaults:
-  - /schema/pressure/masked_iccg@_here_
+  - masked_mic0
   - _self_
-name: masked_iccg
-tol: 1.0e-6
-max_iter: 2000
-warm_start: true
-tau: 0.97              # modified IC(0) (Bridson 2008); 0: plain IC(0)

@@ -1,6 +1,7 @@
 """Advection schemes (kind ``advection``).
 
-Interface (read-only inputs, explicit outputs, no allocation per call)::
+Interface (:class:`steamlab.core.protocols.Advector`; read-only inputs, explicit outputs, no
+allocation per call)::
 
     class Advector:
         def __init__(self, params, **context): ...
@@ -11,5 +12,8 @@ Interface (read-only inputs, explicit outputs, no allocation per call)::
         def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None
             # self-advection of the MAC velocity over dt
 
-``out`` never aliases an input.  dt = 0 or zero velocity copies the input exactly.
+``out`` never aliases an input.  dt = 0 or zero velocity copies the input exactly.  A scheme
+declares the boundary kinds it handles, whether it honours solids and whether it is in flux
+form (exactly conservative) in its class attribute ``CAPABILITIES``
+(:class:`steamlab.core.protocols.Capabilities`).
 """

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from steamlab.advection.semi_lagrangian import BACKTRACES, _check
+from steamlab.advection.semi_lagrangian import BACKTRACES, check_array
+from steamlab.core.protocols import EVERY_BOX
 from steamlab.kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, limit_to_departure
 from steamlab.kernels.interp import periodic_mask
 
@@ -22,8 +23,7 @@ class CorrectedScheme:
     """
 
     revert = 1
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
+    CAPABILITIES = EVERY_BOX
 
     def __init__(self, params, grid=None, dtype=np.float64, **context) -> None:
         if params.backtrace not in BACKTRACES:
@@ -102,15 +102,15 @@ class CorrectedScheme:
     def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:
         """out = cell-centred q carried by the face velocity (u, v, w) over dt; ``inflow``: the value
         air brings in through open sides (None: zero gradient)."""
-        _check("q", q, grid.shape)
-        _check("out", out, grid.shape, q, u, v, w)
+        check_array("q", q, grid.shape)
+        check_array("out", out, grid.shape, q, u, v, w)
         self._run(grid, q, OFF_C, u, v, w, dt, out, inflow)
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Self-advection of the MAC velocity: each component by the velocity at the start of the step."""
-        _check("out_u", out_u, grid.shape_u, u, v, w)
-        _check("out_v", out_v, grid.shape_v, u, v, w)
-        _check("out_w", out_w, grid.shape_w, u, v, w)
+        check_array("out_u", out_u, grid.shape_u, u, v, w)
+        check_array("out_v", out_v, grid.shape_v, u, v, w)
+        check_array("out_w", out_w, grid.shape_w, u, v, w)
         self._run(grid, u, OFF_U, u, v, w, dt, out_u)
         self._run(grid, v, OFF_V, u, v, w, dt, out_v)
         self._run(grid, w, OFF_W, u, v, w, dt, out_w)

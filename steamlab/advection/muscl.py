@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from steamlab.advection.semi_lagrangian import _check
+from steamlab.advection.semi_lagrangian import check_array
+from steamlab.core.protocols import ALL_SIDES, ALL_TOPS, Capabilities
 from steamlab.core.registry import register
 from steamlab.kernels.backtrace import OFF_U, OFF_V, OFF_W, advect_linear
 from steamlab.kernels.interp import periodic_mask
@@ -178,13 +179,10 @@ def _cfl(u, v, w, dt_over_h, partial):
 class Muscl:
     """Conservative MUSCL / van Leer finite volumes with SSP-RK2 for scalars; sub-stepped to ``cfl``."""
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
-    # flux form: a scalar's total changes only by what crosses the open boundaries (the
-    # stepper's water budget then counts that outflow exactly)
-    CONSERVATIVE = True
-    # flux form: with the solids' faces at zero velocity (the masked projection) nothing crosses them
-    SOLIDS = True
+    # flux form: a scalar's total changes only by what crosses the open boundaries (conservative:
+    # the stepper's water budget then counts that outflow exactly), and with the solids' faces at
+    # zero velocity (the masked projection) nothing crosses them (solids)
+    CAPABILITIES = Capabilities(sides=ALL_SIDES, tops=ALL_TOPS, solids=True, conservative=True)
 
     def __init__(self, params: MusclParams, grid=None, dtype=np.float64, **context) -> None:
         if not 0.0 < params.cfl <= 1.0:
@@ -226,8 +224,8 @@ class Muscl:
     def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:
         """out = q after dt of dq/dt + div(u q) = 0 (conservative, sub-stepped); ``inflow``: the
         value air brings in through open sides (None: zero gradient)."""
-        _check("q", q, grid.shape)
-        _check("out", out, grid.shape, q, u, v, w)
+        check_array("q", q, grid.shape)
+        check_array("out", out, grid.shape, q, u, v, w)
         if self._shape != grid.shape:
             self._alloc(grid.shape)
         if dt == 0.0:
@@ -252,9 +250,9 @@ class Muscl:
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Linear semi-Lagrangian (RK2 back-trace) for the staggered velocity."""
-        _check("out_u", out_u, grid.shape_u, u, v, w)
-        _check("out_v", out_v, grid.shape_v, u, v, w)
-        _check("out_w", out_w, grid.shape_w, u, v, w)
+        check_array("out_u", out_u, grid.shape_u, u, v, w)
+        check_array("out_v", out_v, grid.shape_v, u, v, w)
+        check_array("out_w", out_w, grid.shape_w, u, v, w)
         s = float(dt) / grid.h
         box = (float(grid.nx), float(grid.ny), float(grid.nz))
         per = periodic_mask(grid.codes)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from steamlab.core.protocols import EVERY_BOX
 from steamlab.core.registry import register
 from steamlab.kernels.backtrace import OFF_C as _OFF_C
 from steamlab.kernels.backtrace import OFF_U as _OFF_U
@@ -35,7 +36,8 @@ class SemiLagrangianParams:
     backtrace: str = "rk2"
 
 
-def _check(name: str, a: np.ndarray, shape: tuple[int, int, int], *inputs: np.ndarray) -> None:
+def check_array(name: str, a: np.ndarray, shape: tuple[int, int, int], *inputs: np.ndarray) -> None:
+    """Refuse an array ``a`` (called ``name``) of another shape than ``shape`` or sharing memory with an input."""
     if a.shape != shape:
         raise ValueError(f"advection: {name} has shape {a.shape}, expected {shape}")
     if any(np.may_share_memory(a, b) for b in inputs):
@@ -52,8 +54,7 @@ class SemiLagrangian:
     extrema (no new extrema).
     """
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
+    CAPABILITIES = EVERY_BOX
 
     def __init__(self, params: SemiLagrangianParams, **context) -> None:
         if params.interpolation not in INTERPOLATIONS:
@@ -91,24 +92,24 @@ class SemiLagrangian:
         )
 
     def _check_velocity(self, grid, u, v, w) -> None:
-        _check("u", u, grid.shape_u)
-        _check("v", v, grid.shape_v)
-        _check("w", w, grid.shape_w)
+        check_array("u", u, grid.shape_u)
+        check_array("v", v, grid.shape_v)
+        check_array("w", w, grid.shape_w)
 
     def advect_scalar(self, grid, q, u, v, w, dt, out, inflow=None) -> None:
         """out = cell-centred q carried by the face velocity (u, v, w) over the time step dt;
         ``inflow``: the value air brings in through open sides (None: zero gradient)."""
         self._check_velocity(grid, u, v, w)
-        _check("q", q, grid.shape)
-        _check("out", out, grid.shape, q, u, v, w)
+        check_array("q", q, grid.shape)
+        check_array("out", out, grid.shape, q, u, v, w)
         self._run(grid, q, _OFF_C, u, v, w, dt, out, inflow)
 
     def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
         """Self-advection of the MAC velocity over dt: each component back-traced from its own faces."""
         self._check_velocity(grid, u, v, w)
-        _check("out_u", out_u, grid.shape_u, u, v, w)
-        _check("out_v", out_v, grid.shape_v, u, v, w)
-        _check("out_w", out_w, grid.shape_w, u, v, w)
+        check_array("out_u", out_u, grid.shape_u, u, v, w)
+        check_array("out_v", out_v, grid.shape_v, u, v, w)
+        check_array("out_w", out_w, grid.shape_w, u, v, w)
         self._run(grid, u, _OFF_U, u, v, w, dt, out_u)
         self._run(grid, v, _OFF_V, u, v, w, dt, out_v)
         self._run(grid, w, _OFF_W, u, v, w, dt, out_w)

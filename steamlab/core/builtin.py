@@ -16,7 +16,7 @@ MODULES = (
     "steamlab.pressure.jacobi",
     "steamlab.pressure.sor",
     "steamlab.pressure.mgpcg",
-    "steamlab.pressure.masked_iccg",
+    "steamlab.pressure.masked_mic0",
     "steamlab.noise.perlin",
     "steamlab.noise.none",
     "steamlab.noise.fbm",

@@ -15,7 +15,7 @@ What a plugin can handle is declared once, as the class attribute ``CAPABILITIES
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 
 @dataclass
@@ -49,6 +49,7 @@ class Capabilities:
 ALL_SIDES = ("wall", "periodic", "open")
 ALL_TOPS = ("open", "wall")
 EVERY_BOX = Capabilities(sides=ALL_SIDES, tops=ALL_TOPS)  # every boundary kind of MacGrid, no solids
+EVERY_BOX_AND_SOLIDS = Capabilities(sides=ALL_SIDES, tops=ALL_TOPS, solids=True)
 
 _LEGACY = (("sides", "SIDES"), ("tops", "TOPS"), ("solids", "SOLIDS"), ("conservative", "CONSERVATIVE"))
 
@@ -71,20 +72,6 @@ def capabilities(plugin_or_class: Any) -> Capabilities:
         solids=bool(values["solids"]),
         conservative=bool(values["conservative"]),
     )
-
-
-class DeclaresCapabilities:
-    """Base of the built-in plugins: ``CAPABILITIES`` is the one declaration, and the legacy
-    attribute names ``SIDES``, ``TOPS``, ``SOLIDS``, ``CONSERVATIVE`` are derived from it for
-    every subclass, so that code reading those names directly sees the same values."""
-
-    CAPABILITIES: ClassVar[Capabilities] = Capabilities()
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        caps = cls.CAPABILITIES
-        for field, attr in _LEGACY:
-            setattr(cls, attr, getattr(caps, field))
 
 
 # ---------------------------------------------------------------- one interface per kind

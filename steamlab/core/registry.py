@@ -12,6 +12,12 @@ point names a package (``my_pkg.conf``) or a Hydra search-path string
 (``pkg://my_pkg.conf``, ``file:///abs/dir``) whose ``<kind>/<name>.yaml`` files join the
 config groups; steamlab's SearchPathPlugin appends them to the search path, after
 steamlab's own ``conf/`` (see :func:`config_search_paths`).
+
+A plugin may also answer to other names, e.g. the names it had before a rename, so that
+old configs and checkpoints keep working: :func:`alias` (a class decorator above
+:func:`register`).  An alias resolves to its plugin in :func:`info`, :func:`params_from_cfg`
+and :func:`build` (the parameters then carry the plugin's own name); it is not a plugin of
+its own, so :func:`names` and the listings leave it out (:func:`aliases` lists them).
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ class PluginInfo:
 
 
 _REGISTRY: dict[str, dict[str, PluginInfo]] = {k: {} for k in KINDS}
+_ALIASES: dict[str, dict[str, str]] = {k: {} for k in KINDS}  # kind -> alias -> plugin name
 _loaded = False
 
 
@@ -58,12 +65,40 @@ def register(kind: str, name: str, params: type) -> Callable[[type], type]:
         raise TypeError(f"params dataclass of {kind}/{name} needs a field 'name'")
 
     def deco(cls: type) -> type:
+        if name in _ALIASES[kind]:
+            raise PluginError(f"{kind}/{name} is already an alias of {kind}/{_ALIASES[kind][name]}")
         prev = _REGISTRY[kind].get(name)
         if prev is not None and prev.cls is not cls:
             raise PluginError(f"{kind}/{name} registered twice ({prev.cls.__module__} and {cls.__module__})")
         _REGISTRY[kind][name] = PluginInfo(kind, name, cls, params)
         cls.plugin_kind = kind
         cls.plugin_name = name
+        return cls
+
+    return deco
+
+
+def alias(kind: str, *old_names: str) -> Callable[[type], type]:
+    """Class decorator, placed above :func:`register`: ``old_names`` select the same plugin.
+
+    ``@alias("pressure", "masked_iccg")`` over ``@register("pressure", "masked_mic0", ...)``
+    makes ``pressure=masked_iccg`` in a config (or a checkpoint's saved config) build
+    masked_mic0.  An alias cannot be a registered name, nor an alias of another plugin.
+    """
+
+    def deco(cls: type) -> type:
+        name = cls.__dict__.get("plugin_name")
+        if cls.__dict__.get("plugin_kind") != kind or name is None:
+            raise TypeError(
+                f"alias({kind!r}, ...) must decorate a class registered as a {kind} plugin (above @register)"
+            )
+        for old in old_names:
+            if old in _REGISTRY[kind]:
+                raise PluginError(f"{kind}/{old} is a registered plugin; it cannot also be an alias of {kind}/{name}")
+            prev = _ALIASES[kind].get(old)
+            if prev is not None and prev != name:
+                raise PluginError(f"{kind}/{old} is already an alias of {kind}/{prev}")
+            _ALIASES[kind][old] = name
         return cls
 
     return deco
@@ -107,12 +142,20 @@ def _kind(kind: str) -> dict[str, PluginInfo]:
 
 
 def names(kind: str) -> list[str]:
-    """Sorted names of the registered plugins of ``kind``."""
+    """Sorted names of the registered plugins of ``kind`` (aliases left out)."""
     return sorted(_kind(kind))
 
 
+def aliases(kind: str) -> dict[str, str]:
+    """The aliases of ``kind``: alias -> the name of the plugin it selects."""
+    _kind(kind)
+    return dict(sorted(_ALIASES[kind].items()))
+
+
 def info(kind: str, name: str) -> PluginInfo:
+    """The registered plugin ``name`` (or the one an alias ``name`` selects) of ``kind``."""
     plugins = _kind(kind)
+    name = _ALIASES[kind].get(name, name)
     if name not in plugins:
         raise PluginError(
             f"unknown {kind} plugin {name!r}; registered {kind} plugins: {', '.join(sorted(plugins)) or '(none)'}"
@@ -136,6 +179,7 @@ def params_from_cfg(kind: str, cfg: Any) -> Any:
     if "name" not in values:
         raise PluginError(f"{kind} config has no 'name'; registered: {', '.join(names(kind))}")
     pi = info(kind, values["name"])
+    values["name"] = pi.name  # an alias becomes the plugin's own name
     allowed = {f.name for f in dataclasses.fields(pi.params)}
     unknown = sorted(set(values) - allowed)
     if unknown:
@@ -168,3 +212,5 @@ def store_schemas() -> None:
     for kind in KINDS:
         for name, pi in _kind(kind).items():
             cs.store(group=f"schema/{kind}", name=name, node=pi.params)
+        for old, name in _ALIASES[kind].items():  # a config file still naming the old schema
+            cs.store(group=f"schema/{kind}", name=old, node=_REGISTRY[kind][name].params)

@@ -8,8 +8,8 @@
 5. drag          droplet velocity by drag toward the air and gravity (2.10)
 6. motion        droplet positions; leavers through open boundaries or into the water removed
 
-Solid obstacles (``solids``, steamlab.physics.solids) are honoured by the plugins that declare
-``SOLIDS = True`` (the run refuses the others), by the droplets (no phase change in a solid
+Solid obstacles (``solids``, steamlab.physics.solids) are honoured by the plugins whose
+``capabilities`` say ``solids`` (the run refuses the others), by the droplets (no phase change in a solid
 cell, motion stopped at its walls) and by the emitter (only the water's bottom cells emit).
 
 A term switched off in the scene is not in the stage lists at all, so it costs nothing.

@@ -1,10 +1,11 @@
 """Diffusion of cell-centred scalars and, for viscosity, of face velocities (kind ``diffusion``).
 
-Interface::
+Interface (:class:`steamlab.core.protocols.Diffuser`)::
 
     class Diffuser:
-        SIDES = ("wall", "periodic", "open"); TOPS = ("open", "wall")
+        CAPABILITIES = Capabilities(sides=("wall", "periodic", "open"), tops=("open", "wall"))
         def __init__(self, params, grid=None, dt=None, **context): ...
+        def check_dt(self, dt, d_max, h) -> None   # optional: refuse a dt the scheme cannot take
         def diffuse(self, grid, q, coeff, dt, out, bc=None, loc="c") -> SolveStats
             # out = q after dt of dq/dt = div(coeff grad q); coeff a float or an array of
             # q's shape (e.g. D_v = D_0 T); loc: where q lives, 'c' (cell centres) or

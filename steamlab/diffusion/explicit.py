@@ -24,7 +24,7 @@ import numpy as np
 from numba import prange
 
 from steamlab.core.grid import PERIODIC
-from steamlab.core.protocols import SolveStats
+from steamlab.core.protocols import EVERY_BOX_AND_SOLIDS, SolveStats
 from steamlab.core.registry import register
 from steamlab.diffusion.bc import Boundary, Rules, RulesCache, apply_stencil, boundary_nodes
 from steamlab.kernels.jit import jit
@@ -137,9 +137,7 @@ class Explicit:
     and boundary values: no new extrema.
     """
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
-    SOLIDS = True  # scalars only: viscosity with solids is refused by the stepper
+    CAPABILITIES = EVERY_BOX_AND_SOLIDS  # solids for scalars only: viscosity with solids is refused by the stepper
 
     def __init__(self, params: ExplicitParams, grid=None, dt=None, solids=None, **context) -> None:
         if not (0.0 < params.safety <= 1.0):

@@ -6,8 +6,8 @@ coefficient the mean of the two nodes' D) and its boundary conditions
 (:mod:`steamlab.diffusion.bc`: zero flux, Dirichlet values, periodic; C collects the
 Dirichlet values, so L is linear and symmetric).  The system is symmetric positive
 definite on the free nodes (fixed boundary nodes and periodic copies are set after the
-solve); conjugate gradients with a Jacobi preconditioner solve it to a relative residual
-``tol``, warm-started from q.  theta = 1 (backward Euler, default) is unconditionally
+solve); conjugate gradients with a Jacobi preconditioner (:func:`steamlab.kernels.krylov.pcg`)
+solve it to a relative residual ``tol``, warm-started from q.  theta = 1 (backward Euler, default) is unconditionally
 stable and keeps the maximum principle; theta = 1/2 (Crank–Nicolson) is second order in
 time.  With zero-flux and periodic faces mass is conserved to the solver tolerance.
 """
@@ -21,11 +21,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from steamlab.core.protocols import SolveStats
+from steamlab.core.protocols import EVERY_BOX, SolveStats
 from steamlab.core.registry import register
-from steamlab.diffusion.bc import Boundary, RulesCache, apply_stencil, boundary_nodes
+from steamlab.diffusion.bc import Boundary, RulesCache, apply_stencil, boundary_nodes, stencil
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import cg_direction, cg_update, dot
+from steamlab.kernels.krylov import pcg
+from steamlab.kernels.mac import dot
 
 
 @dataclass
@@ -45,6 +46,68 @@ def _precondition(r, diag, z):
                 z[k, j, i] = r[k, j, i] / diag[k, j, i]
 
 
+@jit(inline="always")
+def _system_apply(op, x, out, partial):
+    """``out = A x`` on the free nodes, A = I - theta s L (``op``: see :func:`_cg`); returns x . A x."""
+    c, s_lin, start, stop, other, gs, gc, diag, ap = op
+    stencil(x, c, 0.0, True, s_lin, 0.0, start, stop, other, gs, gc, out, out, False)
+    return dot(x, out, partial)
+
+
+@jit(inline="always")
+def _system_residual(op, b, x, r, partial):
+    """``r = b - A x``; returns ||r||^2.  Also writes A's diagonal into ``diag``, the
+    preconditioner's data (A changes with the coefficients at every call)."""
+    c, s_lin, start, stop, other, gs, gc, diag, ap = op
+    stencil(x, c, 0.0, True, s_lin, 0.0, start, stop, other, gs, gc, ap, diag, True)
+    np.subtract(b, ap, r)
+    return dot(r, r, partial)
+
+
+@jit(inline="always")
+def _jacobi_precondition(pc, r, z, partial):
+    """``z = r / diag``; returns r . z."""
+    _precondition(r, pc[0], z)
+    return dot(r, z, partial)
+
+
+@jit
+def _cg(rhs, bb, out, r, z, p, ap, c, s_lin, start, stop, other, gs, gc, diag, partial, target, max_iter):
+    """CG on A out = rhs from the warm start ``out`` (:func:`steamlab.kernels.krylov.pcg`, plain:
+    one pass, the recursively updated residual); returns (iterations, ||r||^2)."""
+    op = (c, s_lin, start, stop, other, gs, gc, diag, ap)
+    return pcg(
+        _system_apply,
+        _system_residual,
+        op,
+        _jacobi_precondition,
+        (diag,),
+        rhs,
+        bb,
+        out,
+        r,
+        z,
+        p,
+        ap,
+        partial,
+        target,
+        max_iter,
+        True,
+        False,
+    )
+
+
+def _target(tol: float, bnorm: float) -> float:
+    """The largest ||r||^2 with sqrt(||r||^2) / bnorm <= tol as computed in floating point, so that
+    CG's test ||r||^2 > target stops exactly where the relative residual first is <= tol."""
+    t = (tol * bnorm) ** 2
+    while t > 0.0 and math.sqrt(t) / bnorm > tol:
+        t = math.nextafter(t, 0.0)
+    while t < math.inf and math.sqrt(math.nextafter(t, math.inf)) / bnorm <= tol:
+        t = math.nextafter(t, math.inf)
+    return t
+
+
 class _Work:
     """CG work arrays for one (shape, active region): entries outside the free nodes stay 0 (diag 1)."""
 
@@ -58,8 +121,7 @@ class _Work:
 class Implicit:
     """Theta-scheme diffusion solved by Jacobi-preconditioned CG; shares the explicit scheme's signature."""
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
+    CAPABILITIES = EVERY_BOX
 
     def __init__(self, params: ImplicitParams, grid=None, dt=None, **context) -> None:
         if not 0.5 <= params.theta <= 1.0:
@@ -113,28 +175,33 @@ class Implicit:
         s = dt / grid.h**2
         apply_stencil(rules, q, c, (1.0 - th) * s, s, wk.rhs)  # rhs = (I + (1 - theta) s L) q + s C
         out[...] = q  # warm start
-        apply_stencil(rules, out, c, -th * s, 0.0, wk.ap, wk.diag)  # A out and A's diagonal
-        np.subtract(wk.rhs, wk.ap, out=wk.r)
-        bnorm = math.sqrt(dot(wk.rhs, wk.rhs, wk.partial))
+        bb = dot(wk.rhs, wk.rhs, wk.partial)
+        bnorm = math.sqrt(bb)
         if bnorm == 0.0:
             out[...] = 0.0
             it, res = 0, 0.0
         else:
-            _precondition(wk.r, wk.diag, wk.z)
-            wk.p[...] = wk.z
-            rz = dot(wk.r, wk.z, wk.partial)
-            res = math.sqrt(dot(wk.r, wk.r, wk.partial)) / bnorm
-            it = 0
-            while res > self.params.tol and it < self.params.max_iter:
-                apply_stencil(rules, wk.p, c, -th * s, 0.0, wk.ap)
-                alpha = rz / dot(wk.p, wk.ap, wk.partial)
-                rr = cg_update(out, wk.r, wk.p, wk.ap, alpha, wk.partial)
-                _precondition(wk.r, wk.diag, wk.z)
-                rz_new = dot(wk.r, wk.z, wk.partial)
-                cg_direction(wk.p, wk.z, rz_new / rz)
-                rz = rz_new
-                res = math.sqrt(rr) / bnorm
-                it += 1
+            it, rr = _cg(
+                wk.rhs,
+                bb,
+                out,
+                wk.r,
+                wk.z,
+                wk.p,
+                wk.ap,
+                c,
+                -th * s,
+                rules.start,
+                rules.stop,
+                rules.other,
+                rules.gs,
+                rules.gc,
+                wk.diag,
+                wk.partial,
+                _target(float(self.params.tol), bnorm),
+                int(self.params.max_iter),
+            )
+            it, res = int(it), math.sqrt(rr) / bnorm
         if rules.axis >= 0:
             boundary_nodes(out, rules.axis, rules.node_mode, rules.node_value)
         return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from steamlab.core.protocols import SolveStats
+from steamlab.core.protocols import EVERY_BOX_AND_SOLIDS, SolveStats
 from steamlab.core.registry import register
 
 
@@ -20,9 +20,7 @@ class NoDiffusionParams:
 class NoDiffusion:
     """Diffusion switched off: out = q (0 iterations), for any array location and boundary."""
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
-    SOLIDS = True
+    CAPABILITIES = EVERY_BOX_AND_SOLIDS
 
     def __init__(self, params: NoDiffusionParams, grid=None, dt=None, **context) -> None:
         self.params = params

@@ -3,6 +3,9 @@
 v_s += dt (-k (v_s - v_air) + g), k = C_D |v_s - v_air|^(beta - 1) (docs/model.md#drag-sign).
 For beta = 1 the scheme is stable only for C_D dt < 2 (and monotone for C_D dt <= 1),
 so it refuses C_D dt > max_kdt.  A reference and a cheap baseline for drag=exponential.
+The rate k is drag=exponential's (:func:`steamlab.drag.exponential.drag_rate`); where it is
+infinite (beta < 1 and v_s = v_air exactly) the force k (v_s - v_air) is taken as its limit 0,
+C_D |v_s - v_air|^beta -> 0, so the step is v_s + dt g there.
 """
 
 from __future__ import annotations
@@ -13,8 +16,8 @@ from dataclasses import dataclass
 from numba import prange
 
 from steamlab.core.registry import register
-from steamlab.drag.exponential import check_drag_args
-from steamlab.kernels.interp import periodic_mask, sample_velocity, velocity_clamped
+from steamlab.drag.exponential import check_drag_args, drag_rate, run_kernel
+from steamlab.kernels.interp import sample_velocity, velocity_clamped
 from steamlab.kernels.jit import jit
 
 
@@ -28,12 +31,9 @@ def _explicit_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, 
         rx = vx[p] - ax
         ry = vy[p] - ay
         rz = vz[p] - az
-        if beta == 1.0:
-            k = C_D
-        else:
-            speed = math.sqrt(rx * rx + ry * ry + rz * rz)
-            # the force C_D |r|^beta vanishes at r = 0 for beta > 0
-            k = C_D * speed ** (beta - 1.0) if speed > 0.0 else 0.0
+        k = drag_rate(rx, ry, rz, C_D, beta)
+        if k == math.inf:  # r = 0 with beta < 1: the force C_D |r|^beta vanishes (its limit)
+            k = 0.0
         vx[p] += dt * (gx - k * rx)
         vy[p] += dt * (gy - k * ry)
         vz[p] += dt * (gz - k * rz)
@@ -71,25 +71,4 @@ class ExplicitDrag:
         self._check_stiffness(dt, C_D, beta)
         if dt == 0.0 or droplets.n == 0:
             return
-        gx, gy, gz = gravity
-        d = droplets
-        _explicit_kernel(
-            d.x,
-            d.y,
-            d.z,
-            d.vx,
-            d.vy,
-            d.vz,
-            d.n,
-            u,
-            v,
-            w,
-            1.0 / grid.h,
-            float(dt),
-            float(C_D),
-            float(beta),
-            float(gx),
-            float(gy),
-            float(gz),
-            periodic_mask(grid.codes),
-        )
+        run_kernel(_explicit_kernel, droplets, grid, u, v, w, dt, C_D, beta, gravity)

@@ -58,6 +58,32 @@ def _exponential_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, g
             vz[p] = az + rz * decay + gz * gain
 
 
+def run_kernel(kernel, droplets, grid, u, v, w, dt, C_D, beta, gravity) -> None:
+    """Run a drag law's kernel (the signature both laws' kernels have) on the first ``droplets.n`` droplets."""
+    gx, gy, gz = gravity
+    d = droplets
+    kernel(
+        d.x,
+        d.y,
+        d.z,
+        d.vx,
+        d.vy,
+        d.vz,
+        d.n,
+        u,
+        v,
+        w,
+        1.0 / grid.h,
+        float(dt),
+        float(C_D),
+        float(beta),
+        float(gx),
+        float(gy),
+        float(gz),
+        periodic_mask(grid.codes),
+    )
+
+
 def check_drag_args(dt, C_D, beta) -> None:
     """Refuse a negative or non-finite dt, C_D < 0 or beta <= 0, naming the config key."""
     if not (math.isfinite(dt) and dt >= 0):
@@ -86,25 +112,4 @@ class ExponentialDrag:
         check_drag_args(dt, C_D, beta)
         if dt == 0.0 or droplets.n == 0:
             return
-        gx, gy, gz = gravity
-        d = droplets
-        _exponential_kernel(
-            d.x,
-            d.y,
-            d.z,
-            d.vx,
-            d.vy,
-            d.vz,
-            d.n,
-            u,
-            v,
-            w,
-            1.0 / grid.h,
-            float(dt),
-            float(C_D),
-            float(beta),
-            float(gx),
-            float(gy),
-            float(gz),
-            periodic_mask(grid.codes),
-        )
+        run_kernel(_exponential_kernel, droplets, grid, u, v, w, dt, C_D, beta, gravity)

@@ -20,6 +20,8 @@ compile the caller again in every process).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from steamlab.kernels.jit import jit
@@ -43,6 +45,21 @@ def box_residual(op, b, x, r, partial):
 
 
 @jit(inline="always")
+def start(residual, op, b, bb, x, r, partial, warm, keep_worse):
+    """The squared residual an iteration starts from: with ``warm``, that of x (r = b - A x),
+    unless it is worse than x = 0 (or not finite) and not ``keep_worse``; else x = 0, r = b
+    and ``bb`` = ||b||^2."""
+    rr = np.inf
+    if warm:
+        rr = residual(op, b, x, r, partial)
+    if not warm or (not keep_worse and not (rr <= bb)):
+        fill(x, 0.0)
+        copy_into(b, r)
+        rr = bb
+    return rr
+
+
+@jit(inline="always")
 def pcg(apply, residual, op, precondition, pc, b, bb, x, r, z, s, q, partial, target, max_iter, warm, restart):
     """Solve A x = b in place by preconditioned CG; returns (iterations, rr), rr a squared residual norm.
 
@@ -57,13 +74,7 @@ def pcg(apply, residual, op, precondition, pc, b, bb, x, r, z, s, q, partial, ta
     ``restart=False``: plain CG, one pass from the warm start whatever its residual; rr is
     the recursively updated residual.
     """
-    rr = np.inf
-    if warm:
-        rr = residual(op, b, x, r, partial)
-    if not warm or (restart and not (rr <= bb)):
-        fill(x, 0.0)
-        copy_into(b, r)
-        rr = bb
+    rr = start(residual, op, b, bb, x, r, partial, warm, not restart)
     it = 0
     passes = 0
     max_passes = MAX_RESTARTS + 1 if restart else 1
@@ -88,3 +99,29 @@ def pcg(apply, residual, op, precondition, pc, b, bb, x, r, z, s, q, partial, ta
             if rr != rr:
                 break
     return it, rr
+
+
+@jit(inline="always")
+def box_pcg(precondition, pc, b, bb, x, r, z, s, q, partial, tol, max_iter, warm, bx, by, bt):
+    """:func:`pcg` with restarts on the box operator (boundary codes ``bx, by, bt``) to the relative
+    residual ``tol``; returns (iterations, ||b - A x|| / ||b||), the true residual."""
+    it, rr = pcg(
+        box_apply,
+        box_residual,
+        (bx, by, bt),
+        precondition,
+        pc,
+        b,
+        bb,
+        x,
+        r,
+        z,
+        s,
+        q,
+        partial,
+        tol * tol * bb,
+        max_iter,
+        warm,
+        True,
+    )
+    return it, math.sqrt(rr / bb)

@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from steamlab.core.grid import MacGrid
-from steamlab.core.protocols import EVERY_BOX, DeclaresCapabilities, SolveStats
+from steamlab.core.protocols import EVERY_BOX, SolveStats
 from steamlab.kernels.mac import dot, enforce_boundaries, scaled_divergence, subtract_gradient_bc, subtract_mean
 
 
@@ -80,7 +80,7 @@ class Workspace:
         self.partial = np.zeros(grid.nz)
 
 
-class Projection(DeclaresCapabilities):
+class Projection:
     """``project()`` around a solver's solve of A p = b (module docstring); handles every box kind.
 
     For a closed box (no open side, a wall top) A is singular with the constants as null

@@ -22,18 +22,17 @@ grids with obstacles or other boundary kinds would be refused.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 from numba import prange
 
 from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
-from steamlab.core.protocols import SolveStats
+from steamlab.core.protocols import capabilities
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import enforce_boundaries, norm2, scaled_divergence, subtract_gradient_bc, subtract_mean
-from steamlab.pressure.iccg import matvec_dot
+from steamlab.kernels.mac import laplacian_apply_bc, norm2
+from steamlab.pressure import Projection, Workspace
 
 
 @dataclass
@@ -93,7 +92,7 @@ def axis_transform(n: int, code: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @jit(parallel=True)
-def _transform_xy(a, cx, cy, tmp, out, inverse):
+def transform_xy(a, cx, cy, tmp, out, inverse):
     """out = (Cy (x) Cx) a per layer (or the transposes when ``inverse``)."""
     nz, ny, nx = a.shape
     for k in prange(nz):
@@ -152,39 +151,24 @@ def _tridiagonal_z(bh, lam_x, lam_y, cp, out, open_top):
                 out[k, j, i] -= cp[k, j, i] * out[k + 1, j, i]
 
 
-@register("pressure", "fft", FftParams)
-class FftSolver:
-    """Exact projection: transforms in x and y by side kind, a tridiagonal solve in z (one pass, no tolerance)."""
+class FftWorkspace(Workspace):
+    """The transforms and eigenvalues of the grid's two horizontal axes and the transform
+    scratch, besides :class:`steamlab.pressure.Workspace`'s arrays."""
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
-
-    def __init__(self, params: FftParams, grid: MacGrid | None = None, **context):
-        self.params = params
-        self.grid = None
-        if grid is not None:
-            self._setup(grid)
-
-    def _setup(self, grid: MacGrid) -> None:
-        if grid.sides not in self.SIDES or grid.top not in self.TOPS:
-            raise ValueError(
-                f"pressure=fft has no transform for grid.sides={grid.sides!r}, grid.top={grid.top!r}; "
-                f"it handles sides {', '.join(self.SIDES)} and tops {', '.join(self.TOPS)}"
-            )
-        self.grid = grid
-        bx, by, bt = grid.codes
+    def __init__(self, grid: MacGrid):
+        super().__init__(grid)
+        bx, by, bt = self.codes
         self.cx, self.lam_x = axis_transform(grid.nx, bx)
         self.cy, self.lam_y = axis_transform(grid.ny, by)
         # the transforms as matrix products (numpy's BLAS, into preallocated arrays)
         self.cxT, self.cyT = np.ascontiguousarray(self.cx.T), np.ascontiguousarray(self.cy.T)
         self.lam_x[np.abs(self.lam_x) < 1e-14] = 0.0
         self.lam_y[np.abs(self.lam_y) < 1e-14] = 0.0
-        self.b, self.bh, self.tmp, self.cp, self.ph, self.r = (np.zeros(grid.shape) for _ in range(6))
-        self.partial = np.zeros(grid.nz)
+        self.bh, self.tmp, self.cp, self.ph, self.r = (np.zeros(grid.shape) for _ in range(5))
 
-    def _transform(self, a, out, inverse: bool) -> None:
+    def transform(self, a, out, inverse: bool) -> None:
         """out = (Cy (x) Cx) a per layer (the transposes when ``inverse``), by BLAS matrix products;
-        :func:`_transform_xy` is the same in numba loops (kept as the tests' twin)."""
+        :func:`transform_xy` is the same in numba loops (kept as the tests' twin)."""
         if inverse:
             np.matmul(a, self.cx, out=self.tmp)
             np.matmul(self.cyT, self.tmp, out=out)
@@ -192,35 +176,31 @@ class FftSolver:
             np.matmul(a, self.cxT, out=self.tmp)
             np.matmul(self.cy, self.tmp, out=out)
 
-    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
-        """In place: p solves lap p = (rho/dt) div u* exactly; u -= (dt/rho) grad p."""
-        t0 = time.perf_counter()
-        if not (dt >= 0.0 and math.isfinite(dt)):
-            raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
-        if not (rho > 0.0 and math.isfinite(rho)):
-            raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
-        if dt == 0.0:
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        if grid != self.grid:
-            self._setup(grid)
-        codes = grid.codes
-        enforce_boundaries(u, v, w, *codes)
-        bb = scaled_divergence(u, v, w, -grid.h * rho / dt, self.b, self.partial)
-        if grid.closed:
-            subtract_mean(self.b, self.partial)
-            bb = float(np.dot(self.b.ravel(), self.b.ravel()))
-        if bb == 0.0:
-            p[...] = 0.0
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        if not math.isfinite(bb):
-            return SolveStats(0, math.nan, False, time.perf_counter() - t0)
-        self._transform(self.b, self.bh, False)
-        _tridiagonal_z(self.bh, self.lam_x, self.lam_y, self.cp, self.ph, codes[2] == OPEN)
-        self._transform(self.ph, p, True)
-        if grid.closed:
-            subtract_mean(p, self.partial)
-        matvec_dot(p, self.r, self.partial, *codes)
-        self.r -= self.b
-        res = norm2(self.r, self.partial) / math.sqrt(bb)  # relative: ||A p - b|| / ||b||
-        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *codes)
-        return SolveStats(1, res, True, time.perf_counter() - t0)
+
+@register("pressure", "fft", FftParams)
+class FftSolver(Projection):
+    """Exact projection: transforms in x and y by side kind, a tridiagonal solve in z (one pass, no tolerance)."""
+
+    def make_workspace(self, grid: MacGrid) -> FftWorkspace:
+        caps = capabilities(self)
+        if grid.sides not in caps.sides or grid.top not in caps.tops:
+            raise ValueError(
+                f"pressure=fft has no transform for grid.sides={grid.sides!r}, grid.top={grid.top!r}; "
+                f"it handles sides {', '.join(caps.sides)} and tops {', '.join(caps.tops)}"
+            )
+        return FftWorkspace(grid)
+
+    def squared_norm(self, ws, a) -> float:
+        # numpy's dot, as this solver has always taken a closed box's ||b||^2 (bit-identical runs)
+        return float(np.dot(a.ravel(), a.ravel()))
+
+    def solve_into(self, ws: FftWorkspace, p, bb: float) -> tuple[int, float, bool]:
+        """p solves A p = b exactly (into p itself, whatever its dtype); one pass, always converged."""
+        ws.transform(ws.b, ws.bh, False)
+        _tridiagonal_z(ws.bh, ws.lam_x, ws.lam_y, ws.cp, ws.ph, ws.codes[2] == OPEN)
+        ws.transform(ws.ph, p, True)
+        self.fix_constant(ws, p)
+        laplacian_apply_bc(p, ws.r, *ws.codes, ws.partial)
+        ws.r -= ws.b
+        res = norm2(ws.r, ws.partial) / math.sqrt(bb)  # relative: ||A p - b|| / ||b||
+        return 1, float(res), True

@@ -30,25 +30,14 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import prange
 
 from steamlab.core.grid import MacGrid
 from steamlab.core.protocols import SolveStats
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (
-    cg_direction,
-    cg_update,
-    enforce_boundaries,
-    laplacian_row_bc,
-    row_dot,
-    scaled_divergence,
-    subtract_gradient_bc,
-    subtract_mean,
-    sum_partials,
-)
-
-_MAX_RESTARTS = 4
+from steamlab.kernels.krylov import box_pcg
+from steamlab.kernels.mac import diagonal_cell_bc, laplacian_apply_bc
+from steamlab.pressure import Projection, Workspace, check_solver_params
 
 
 @jit
@@ -63,7 +52,7 @@ def ic0_factor(inv_e, bx=0, by=0, bt=2):
     for k in range(nz):
         for j in range(ny):
             for i in range(nx):
-                d = a_diagonal(i, j, k, nx, ny, nz, bx, by, bt)
+                d = diagonal_cell_bc(i, j, k, nx, ny, nz, bx, by, bt)
                 lower = 0.0
                 if i > 0:
                     lower += inv_e[k, j, i - 1]
@@ -75,57 +64,6 @@ def ic0_factor(inv_e, bx=0, by=0, bt=2):
                 if e < 0.25 * d:
                     e = d
                 inv_e[k, j, i] = 1.0 / e
-
-
-@jit(inline="always")
-def a_diagonal(i, j, k, nx, ny, nz, bx, by, bt):
-    """A's diagonal at cell (k, j, i): neighbouring cells plus open ghosts."""
-    d = 0.0
-    d += 1.0 if (i > 0 or bx != 0) else 0.0
-    d += 1.0 if (i < nx - 1 or bx != 0) else 0.0
-    d += 1.0 if (j > 0 or by != 0) else 0.0
-    d += 1.0 if (j < ny - 1 or by != 0) else 0.0
-    d += 1.0 if k > 0 else 0.0
-    d += 1.0 if (k < nz - 1 or bt == 2) else 0.0
-    return d
-
-
-@jit(parallel=True)
-def matvec_dot(x, out, partial, bx=0, by=0, bt=2):
-    """``out = A x``; returns x . (A x), deterministic."""
-    nz, ny, nx = x.shape
-    for k in prange(nz):
-        acc = 0.0
-        for j in range(ny):
-            laplacian_row_bc(x, out, k, j, bx, by, bt)
-            acc += row_dot(x, out, k, j)
-        partial[k] = acc
-    return sum_partials(partial, nz)
-
-
-@jit(parallel=True)
-def residual(b, x, r, partial, bx=0, by=0, bt=2):
-    """``r = b - A x``; returns ||r||^2, deterministic."""
-    nz, ny, nx = x.shape
-    for k in prange(nz):
-        acc = 0.0
-        for j in range(ny):
-            laplacian_row_bc(x, r, k, j, bx, by, bt)
-            for i in range(nx):
-                r[k, j, i] = b[k, j, i] - r[k, j, i]
-            acc += row_dot(r, r, k, j)
-        partial[k] = acc
-    return sum_partials(partial, nz)
-
-
-@jit(parallel=True)
-def _copy(src, dst):
-    """``dst = src``."""
-    nz, ny, nx = src.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for i in range(nx):
-                dst[k, j, i] = src[k, j, i]
 
 
 @jit
@@ -316,124 +254,42 @@ def ic0_apply(inv_e, r, z):
     return rz
 
 
+@jit(inline="always")
+def ic0_precondition(pc, r, z, partial):
+    """``z = M^-1 r`` for :func:`steamlab.kernels.krylov.pcg`, ``pc = (inv_e,)``; returns r . z."""
+    return ic0_apply(pc[0], r, z)
+
+
 @jit
-def pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm, bx, by, bt):
-    """Solve A x = b in place by IC(0)-preconditioned CG; returns (iterations, ||b - A x|| / ||b||).
+def ic0_pcg(b, bb, x, r, z, s, q, inv_e, partial, tol, max_iter, warm, bx, by, bt):
+    """Solve A x = b in place by IC(0)- (or MIC(0)-) preconditioned CG (``inv_e`` the factor's 1 / E);
+    returns (iterations, ||b - A x|| / ||b||).
 
     ``bb`` = ||b||^2 > 0.  Stops when the true relative residual is <= ``tol`` or after
-    ``max_iter`` iterations.  When the recursively updated residual has drifted from the
-    true one, CG restarts from the true residual (at most a few times).
+    ``max_iter`` iterations; restarts from the true residual where the recursively updated
+    one has drifted from it (:func:`steamlab.kernels.krylov.box_pcg`).
     """
-    target = tol * tol * bb
-    rr = np.inf
-    if warm:
-        rr = residual(b, x, r, partial, bx, by, bt)
-    if not (rr <= bb):
-        # a warm start worse than x = 0 (or not finite) is dropped
-        x[:] = 0.0
-        _copy(b, r)
-        rr = bb
-    it = 0
-    restarts = 0
-    while rr > target and it < max_iter and restarts <= _MAX_RESTARTS:
-        restarts += 1
-        rz = ic0_apply(inv_e, r, z)
-        _copy(z, s)
-        while it < max_iter:
-            sq = matvec_dot(s, q, partial, bx, by, bt)
-            if not (sq > 0.0):
-                break
-            alpha = rz / sq
-            rr = cg_update(x, r, s, q, alpha, partial)
-            it += 1
-            if not (rr > target):
-                break
-            rz_new = ic0_apply(inv_e, r, z)
-            cg_direction(s, z, rz_new / rz)
-            rz = rz_new
-        rr = residual(b, x, r, partial, bx, by, bt)
-        if rr != rr:
-            break
-    return it, math.sqrt(rr / bb)
+    return box_pcg(ic0_precondition, (inv_e,), b, bb, x, r, z, s, q, partial, tol, max_iter, warm, bx, by, bt)
 
 
 @jit
 def apply_poisson_matrix(x, out):
     """``out = A x`` with A the projection matrix of the default box (7-point -h^2 lap_h, walls Neumann,
-    top ghost 0)."""
+    top ghost 0).  Allocates its partial sums: for tests."""
     partial = np.empty(x.shape[0])
-    matvec_dot(x, out, partial)
+    laplacian_apply_bc(x, out, 0, 0, 2, partial)
     return out
 
 
-class _Workspace:
-    """Every array the solver needs for one grid: rhs, CG vectors, IC(0) diagonal, partial sums."""
+class IccgWorkspace(Workspace):
+    """The CG vectors and the preconditioner's 1 / E besides :class:`steamlab.pressure.Workspace`'s arrays."""
 
-    def __init__(self, grid: MacGrid, factor=None):
-        self.grid = grid
+    def __init__(self, grid: MacGrid, factor):
+        super().__init__(grid)
         shape = grid.shape
-        self.b = np.zeros(shape)
-        self.r = np.zeros(shape)
-        self.z = np.zeros(shape)
-        self.s = np.zeros(shape)
-        self.q = np.zeros(shape)
-        self.x = np.zeros(shape)  # float64 pressure, used when the caller's p is not float64
+        self.r, self.z, self.s, self.q = (np.zeros(shape) for _ in range(4))
         self.inv_e = np.zeros(shape)
-        self.partial = np.zeros(grid.nz)
-        self.codes = grid.codes
-        (factor or ic0_factor)(self.inv_e, *self.codes)
-
-    def solve(self, p, bb: float, tol: float, max_iter: int, warm: bool) -> tuple[int, float]:
-        """Solve A p = b (b in ``self.b``, ||b||^2 = ``bb``); a closed box's b and p get zero mean."""
-        x = p if p.dtype == np.float64 and p.flags.c_contiguous else self.x
-        if x is not p:
-            x[...] = p
-        if self.grid.closed:
-            subtract_mean(self.b, self.partial)
-            bb = float(np.dot(self.b.ravel(), self.b.ravel()))
-            if bb == 0.0:
-                x[...] = 0.0
-                it, res = 0, 0.0
-        if not (self.grid.closed and bb == 0.0):
-            it, res = pcg(
-                self.b,
-                bb,
-                x,
-                self.r,
-                self.z,
-                self.s,
-                self.q,
-                self.inv_e,
-                self.partial,
-                float(tol),
-                int(max_iter),
-                bool(warm),
-                *self.codes,
-            )
-        if self.grid.closed:
-            subtract_mean(x, self.partial)
-        if x is not p:
-            p[...] = x
-        return int(it), float(res)
-
-
-def _check_solver_params(tol, max_iter) -> None:
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise ValueError(f"pressure.tol must be a finite number > 0 (a relative residual), got {tol!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"pressure.max_iter must be an integer >= 1, got {max_iter!r}")
-
-
-def check_projection(grid: MacGrid, u, v, w, dt: float, rho: float, p) -> None:
-    """Refuse a non-finite or negative dt, a density rho <= 0 or arrays of the wrong shape, naming them."""
-    if not (dt >= 0.0 and math.isfinite(dt)):
-        raise ValueError(f"pressure projection needs a finite dt >= 0, got dt={dt!r}")
-    if not (rho > 0.0 and math.isfinite(rho)):
-        raise ValueError(f"pressure projection needs a finite density rho > 0, got rho={rho!r}")
-    shapes = ((u, grid.shape_u, "u"), (v, grid.shape_v, "v"), (w, grid.shape_w, "w"), (p, grid.shape, "p"))
-    for a, want, what in shapes:
-        if a.shape != want:
-            raise ValueError(f"pressure projection: {what} has shape {a.shape}, the grid needs {want}")
+        factor(self.inv_e, *self.codes)
 
 
 def solve_poisson(
@@ -445,19 +301,24 @@ def solve_poisson(
     so it is meant for tests and analysis; the stepper uses :class:`IccgSolver`.
     """
     t0 = time.perf_counter()
-    _check_solver_params(tol, max_iter)
+    check_solver_params(tol, max_iter)
     if b.shape != grid.shape or p.shape != grid.shape:
         raise ValueError(f"b and p must have the cell shape {grid.shape}, got {b.shape} and {p.shape}")
-    ws = _Workspace(grid)
+    solver = IccgSolver(IccgParams(tol=tol, max_iter=max_iter, warm_start=warm_start))
+    ws = solver.workspace(grid)
     ws.b[...] = b
-    bb = float(np.dot(ws.b.ravel(), ws.b.ravel()))
+    bb = solver.squared_norm(ws, ws.b)
     if bb == 0.0:
         p[...] = 0.0
         return SolveStats(0, 0.0, True, time.perf_counter() - t0)
     if not math.isfinite(bb):
         return SolveStats(0, math.nan, False, time.perf_counter() - t0)
-    it, res = ws.solve(p, bb, tol, max_iter, warm_start)
-    return SolveStats(it, res, res <= tol, time.perf_counter() - t0)
+    bb = solver.solvable(ws, bb)
+    if bb == 0.0:
+        p[...] = 0.0
+        return SolveStats(0, 0.0, True, time.perf_counter() - t0)
+    it, res, converged = solver.solve_into(ws, p, bb)
+    return SolveStats(it, res, converged, time.perf_counter() - t0)
 
 
 @dataclass
@@ -472,45 +333,37 @@ class IccgParams:
 
 
 @register("pressure", "iccg", IccgParams)
-class IccgSolver:
+class IccgSolver(Projection):
     """Incomplete-Cholesky (IC(0)) preconditioned conjugate gradients for the pressure projection."""
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
+    def check_params(self, params) -> None:
+        check_solver_params(params.tol, params.max_iter)
 
-    def __init__(self, params: IccgParams, grid: MacGrid | None = None, **context):
-        _check_solver_params(params.tol, params.max_iter)
-        self.params = params
-        self._ws = self._make_workspace(grid) if grid is not None else None
+    def factor(self, inv_e, bx, by, bt) -> None:
+        """Fill ``inv_e`` with 1 / E of the preconditioner (IC(0) here; pressure=mic0 changes it)."""
+        ic0_factor(inv_e, bx, by, bt)
 
-    def _make_workspace(self, grid: MacGrid) -> _Workspace:
-        """The workspace with this solver's preconditioner (IC(0) here; subclasses change the factor)."""
-        return _Workspace(grid)
+    def make_workspace(self, grid: MacGrid) -> IccgWorkspace:
+        return IccgWorkspace(grid, self.factor)
 
-    def _workspace(self, grid: MacGrid) -> _Workspace:
-        if self._ws is None or self._ws.grid != grid:
-            self._ws = self._make_workspace(grid)
-        return self._ws
+    def squared_norm(self, ws, a) -> float:
+        # numpy's dot, as this solver has always taken a closed box's ||b||^2 (bit-identical runs)
+        return float(np.dot(a.ravel(), a.ravel()))
 
-    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
-        """Make (u, v, w) discretely divergence free in place; ``p`` receives the pressure.
-
-        ``dt`` time step (time), ``rho`` air density (mass / length^3).  ``p`` is the warm
-        start when ``params.warm_start``.  dt == 0 or a zero divergence change nothing
-        (apart from zeroing the wall faces) and report 0 iterations.
-        """
-        t0 = time.perf_counter()
-        check_projection(grid, u, v, w, dt, rho, p)
-        if dt == 0.0:
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        ws = self._workspace(grid)
-        enforce_boundaries(u, v, w, *grid.codes)
-        bb = scaled_divergence(u, v, w, -grid.h * rho / dt, ws.b, ws.partial)
-        if bb == 0.0:
-            p[...] = 0.0
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        if not math.isfinite(bb):
-            return SolveStats(0, math.nan, False, time.perf_counter() - t0)
-        it, res = ws.solve(p, bb, self.params.tol, self.params.max_iter, self.params.warm_start)
-        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *grid.codes)
-        return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)
+    def solve(self, ws: IccgWorkspace, x, bb: float) -> tuple[int, float]:
+        pr = self.params
+        return ic0_pcg(
+            ws.b,
+            bb,
+            x,
+            ws.r,
+            ws.z,
+            ws.s,
+            ws.q,
+            ws.inv_e,
+            ws.partial,
+            float(pr.tol),
+            int(pr.max_iter),
+            bool(pr.warm_start),
+            *ws.codes,
+        )

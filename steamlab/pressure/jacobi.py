@@ -34,49 +34,31 @@ The residual ||b - A p|| is accumulated inside the sweep (from the same arithmet
 every ``check_every`` sweeps, so the results do not depend on ``check_every`` except
 through where the iteration stops.
 
-This module also holds what the matrix-free solvers (``jacobi``, ``sor``, ``mgpcg``) share:
-:class:`MatrixFreeProjection` (the input checks, right-hand side, closed-box handling and
-velocity update) and the neighbour-sum and residual kernels.
+This module also holds the neighbour-sum kernels that ``sor`` shares; the projection
+around the solve is :class:`steamlab.pressure.Projection`, the residual
+:func:`steamlab.kernels.mac.residual_bc`.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 from numba import prange
 
 from steamlab.core.grid import MacGrid
-from steamlab.core.protocols import SolveStats
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (
-    dot,
-    enforce_boundaries,
-    laplacian_diagonal_bc,
-    laplacian_row_bc,
-    row_dot,
-    scaled_divergence,
-    subtract_gradient_bc,
-    subtract_mean,
-    sum_partials,
-)
-from steamlab.pressure.iccg import _check_solver_params, check_projection
+from steamlab.kernels.krylov import box_residual, start
+from steamlab.kernels.mac import SERIAL_CELLS, copy_into, diagonal_cell_bc, residual_bc, sum_partials
+from steamlab.pressure import Projection, Workspace, check_common, check_int
 
-SIDES = ("wall", "periodic", "open")
-TOPS = ("open", "wall")
-# Arrays of at most this many cells are swept by serial loops: a parallel region costs more
-# than the work there (and far more when the cores are shared: a region then waits for a
-# descheduled thread).  Serial and parallel drivers run the same per-slab code, in the
-# same order of reduction, so the results do not depend on the choice or the thread count.
-SERIAL_CELLS = 4096
+# ---------------------------------------------------------------- neighbour sums (shared with sor)
 
 
-# ---------------------------------------------------------------- kernels shared by the matrix-free solvers
-
-
+# The operator's neighbour sums, hand-written apart from mac.laplacian_row_bc: the sweeps need the sum
+# without the diagonal term, in this order of addition (their results depend on it).
 @jit
 def neighbour_row(x, out, k, j, bx, by, bt):
     """``out[k, j, :]`` = sum of x over the neighbouring cells (periodic sides wrap; ghosts are 0).
@@ -139,87 +121,16 @@ def neighbour_cell(x, k, j, i, bx, by, bt):
     return s
 
 
-@jit(inline="always")
-def _residual_slab(b, x, r, k, bx, by, bt):
-    ny, nx = x.shape[1], x.shape[2]
-    acc = 0.0
-    for j in range(ny):
-        laplacian_row_bc(x, r, k, j, bx, by, bt)
-        for i in range(nx):
-            r[k, j, i] = b[k, j, i] - r[k, j, i]
-        acc += row_dot(r, r, k, j)
-    return acc
-
-
-@jit(parallel=True)
-def _residual_par(b, x, r, bx, by, bt, partial):
-    for k in prange(x.shape[0]):
-        partial[k] = _residual_slab(b, x, r, k, bx, by, bt)
-
-
-@jit
-def _residual_ser(b, x, r, bx, by, bt, partial):
-    for k in range(x.shape[0]):
-        partial[k] = _residual_slab(b, x, r, k, bx, by, bt)
-
-
-@jit
-def residual_bc(b, x, r, bx, by, bt, partial):
-    """``r = b - A x``; returns ||r||^2, deterministic (serial on small grids, see SERIAL_CELLS)."""
-    if x.size <= SERIAL_CELLS:
-        _residual_ser(b, x, r, bx, by, bt, partial)
-    else:
-        _residual_par(b, x, r, bx, by, bt, partial)
-    return sum_partials(partial, x.shape[0])
-
-
-@jit(parallel=True)
-def _fill_par(a, value):
-    for k in prange(a.shape[0]):
-        a[k] = value
-
-
-@jit
-def fill(a, value):
-    """``a[...] = value``."""
-    if a.size <= SERIAL_CELLS:
-        a[...] = value
-    else:
-        _fill_par(a, value)
-
-
-@jit(parallel=True)
-def _copy_par(src, dst):
-    for k in prange(src.shape[0]):
-        dst[k] = src[k]
-
-
-@jit
-def copy_into(src, dst):
-    """``dst[...] = src``."""
-    if src.size <= SERIAL_CELLS:
-        dst[...] = src
-    else:
-        _copy_par(src, dst)
-
-
 # ---------------------------------------------------------------- Jacobi
 
 
 @jit
 def row_diagonal(nz, ny, nx, k, j, bx, by, bt):
-    """Diagonal of A along row (k, j): (first cell, interior cells, last cell), as
-    :func:`steamlab.kernels.mac.laplacian_diagonal_bc` counts it."""
-    dyz = 0.0
-    dyz += 1.0 if k > 0 else 0.0
-    dyz += 1.0 if (k < nz - 1 or bt == 2) else 0.0
-    dyz += 1.0 if (j > 0 or by != 0) else 0.0
-    dyz += 1.0 if (j < ny - 1 or by != 0) else 0.0
-    side = 1.0 if bx != 0 else 0.0
-    if nx == 1:
-        d = dyz + 2.0 * side
-        return d, d, d
-    return dyz + 1.0 + side, dyz + 2.0, dyz + 1.0 + side
+    """Diagonal of A along row (k, j): (first cell, interior cells, last cell), by
+    :func:`steamlab.kernels.mac.diagonal_cell_bc` (small integers: exact in any order)."""
+    first = diagonal_cell_bc(0, j, k, nx, ny, nz, bx, by, bt)
+    inner = diagonal_cell_bc(min(1, nx - 1), j, k, nx, ny, nz, bx, by, bt)
+    return first, inner, diagonal_cell_bc(nx - 1, j, k, nx, ny, nz, bx, by, bt)
 
 
 @jit
@@ -287,13 +198,7 @@ def jacobi_solve(b, bb, x, y, omega, bx, by, bt, partial, tol, max_iter, check_e
     sweeps (the true residual is then computed once more).
     """
     target = tol * tol * bb
-    rr = np.inf
-    if warm:
-        rr = residual_bc(b, x, y, bx, by, bt, partial)
-    if not (rr <= bb):
-        # a warm start worse than x = 0 (or not finite) is dropped
-        fill(x, 0.0)
-        rr = bb
+    rr = start(box_residual, (bx, by, bt), b, bb, x, y, partial, warm, False)  # a worse warm start is dropped
     cur = x
     nxt = y
     it = 0
@@ -318,111 +223,6 @@ def jacobi_solve(b, bb, x, y, omega, bx, by, bt, partial, tol, max_iter, check_e
     return it, math.sqrt(rr / bb)
 
 
-# ---------------------------------------------------------------- the shared solver frame
-
-
-class Workspace:
-    """Arrays every matrix-free solver needs for one grid: rhs, diagonal and its inverse,
-    a float64 pressure (used when the caller's p is not float64) and the partial sums."""
-
-    def __init__(self, grid: MacGrid):
-        self.grid = grid
-        self.codes = grid.codes
-        self.closed = grid.closed
-        self.b = np.zeros(grid.shape)
-        self.x = np.zeros(grid.shape)
-        self.d = np.zeros(grid.shape)
-        bx, by, bt = self.codes
-        laplacian_diagonal_bc(self.d, bx, by, bt)
-        self.inv_d = 1.0 / self.d
-        self.partial = np.zeros(grid.nz)
-
-    def solve(self, p, bb: float, params) -> tuple[int, float]:
-        """Solve A p = self.b in place (p the warm start); a closed box's p gets mean 0."""
-        x = p if p.dtype == np.float64 and p.flags.c_contiguous else self.x
-        if x is not p:
-            x[...] = p
-        it, res = self._solve(x, bb, params)
-        if self.closed:
-            subtract_mean(x, self.partial)
-        if x is not p:
-            p[...] = x
-        return int(it), float(res)
-
-    def _solve(self, x, bb, params):  # pragma: no cover - abstract
-        raise NotImplementedError
-
-
-def check_int(value, what: str, low: int = 1) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"pressure.{what} must be an integer >= {low}, got {value!r}")
-
-
-def check_common(params) -> None:
-    """tol, max_iter (as pressure=iccg) and warm_start."""
-    _check_solver_params(params.tol, params.max_iter)
-    if not isinstance(params.warm_start, (bool, np.bool_)):
-        raise ValueError(f"pressure.warm_start must be true or false, got {params.warm_start!r}")
-
-
-class MatrixFreeProjection:
-    """The projection around a matrix-free solve of A p = b; subclasses make the workspace.
-
-    Handles every boundary kind of :class:`steamlab.core.grid.MacGrid`.  For a closed box (no
-    open side, a wall top) A is singular with the constants as null space: b is projected
-    onto mean zero (it has mean zero up to round-off anyway, since the net outflow of a
-    closed box is zero) and the pressure is given mean zero.
-    """
-
-    SIDES = SIDES
-    TOPS = TOPS
-
-    def __init__(self, params, grid: MacGrid | None = None, **context):
-        check_common(params)
-        self.check_params(params)
-        self.params = params
-        self._ws = self.make_workspace(grid) if grid is not None else None
-
-    def check_params(self, params) -> None:
-        """Solver-specific parameter checks (raise ValueError naming ``pressure.<key>``)."""
-
-    def make_workspace(self, grid: MacGrid) -> Workspace:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def workspace(self, grid: MacGrid) -> Workspace:
-        if self._ws is None or self._ws.grid != grid:
-            self._ws = self.make_workspace(grid)
-        return self._ws
-
-    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
-        """Make (u, v, w) discretely divergence free in place; ``p`` receives the pressure.
-
-        ``dt`` time step (time), ``rho`` air density (mass / length^3).  ``p`` is the warm
-        start when ``params.warm_start``.  dt == 0 changes nothing; a zero divergence changes
-        nothing apart from the boundary faces (made to obey the boundary kinds) and sets
-        p = 0; both report 0 iterations.
-        """
-        t0 = time.perf_counter()
-        check_projection(grid, u, v, w, dt, rho, p)
-        if dt == 0.0:
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        ws = self.workspace(grid)
-        bx, by, bt = ws.codes
-        enforce_boundaries(u, v, w, bx, by, bt)
-        bb = scaled_divergence(u, v, w, -grid.h * rho / dt, ws.b, ws.partial)
-        if ws.closed and bb > 0.0 and math.isfinite(bb):
-            subtract_mean(ws.b, ws.partial)
-            bb = dot(ws.b, ws.b, ws.partial)
-        if bb == 0.0:
-            p[...] = 0.0
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        if not math.isfinite(bb):
-            return SolveStats(0, math.nan, False, time.perf_counter() - t0)
-        it, res = ws.solve(p, bb, self.params)
-        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), bx, by, bt)
-        return SolveStats(it, res, res <= self.params.tol, time.perf_counter() - t0)
-
-
 # ---------------------------------------------------------------- the plugin
 
 
@@ -440,39 +240,40 @@ class JacobiParams:
     check_every: int = 10
 
 
-class _JacobiWorkspace(Workspace):
+class JacobiWorkspace(Workspace):
+    """The second iterate ``y`` besides :class:`steamlab.pressure.Workspace`'s arrays."""
+
     def __init__(self, grid: MacGrid):
         super().__init__(grid)
         self.y = np.zeros(grid.shape)
 
-    def _solve(self, x, bb, params):
-        bx, by, bt = self.codes
-        return jacobi_solve(
-            self.b,
-            bb,
-            x,
-            self.y,
-            float(params.omega),
-            bx,
-            by,
-            bt,
-            self.partial,
-            float(params.tol),
-            int(params.max_iter),
-            int(params.check_every),
-            bool(params.warm_start),
-        )
-
 
 @register("pressure", "jacobi", JacobiParams)
-class JacobiSolver(MatrixFreeProjection):
+class JacobiSolver(Projection):
     """Weighted Jacobi iteration (matrix-free, warm-started); slow, O(n^2) sweeps: a reference."""
 
     def check_params(self, params) -> None:
+        check_common(params)
         om = params.omega
         if not (isinstance(om, (int, float)) and not isinstance(om, bool) and 0.0 < om <= 1.0):
             raise ValueError(f"pressure.omega={om!r} is not allowed: the Jacobi weight must be in (0, 1]")
         check_int(params.check_every, "check_every")
 
-    def make_workspace(self, grid: MacGrid) -> Workspace:
-        return _JacobiWorkspace(grid)
+    def make_workspace(self, grid: MacGrid) -> JacobiWorkspace:
+        return JacobiWorkspace(grid)
+
+    def solve(self, ws: JacobiWorkspace, x, bb: float) -> tuple[int, float]:
+        pr = self.params
+        return jacobi_solve(
+            ws.b,
+            bb,
+            x,
+            ws.y,
+            float(pr.omega),
+            *ws.codes,
+            ws.partial,
+            float(pr.tol),
+            int(pr.max_iter),
+            int(pr.check_every),
+            bool(pr.warm_start),
+        )

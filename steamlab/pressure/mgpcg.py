@@ -35,16 +35,16 @@ V-cycle is a symmetric positive definite operator: a valid CG preconditioner (ch
 the tests: <M^-1 a, c> = <a, M^-1 c>, <M^-1 a, a> > 0).  For a closed box the preconditioned
 residual is projected onto mean zero.
 
-All level arrays live in flat buffers allocated once per grid (``_MgWorkspace``); a level
+All level arrays live in flat buffers allocated once per grid (:class:`MgpcgWorkspace`); a level
 is a reshaped view, so project() allocates nothing.  The whole solve, V-cycle included,
-is one numba function; every kernel is parallel over k-slabs with deterministic
-reductions (levels of at most ``SERIAL_CELLS`` cells run the same slab code serially, see
-:mod:`steamlab.pressure.jacobi`), and the results are bit-identical for any thread count.
+is one numba function (the CG loop is :func:`steamlab.kernels.krylov.box_pcg`); every kernel
+is parallel over k-slabs with deterministic reductions (levels of at most ``SERIAL_CELLS``
+cells run the same slab code serially, see :mod:`steamlab.kernels.mac`), and the results are
+bit-identical for any thread count.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,21 +53,13 @@ from numba import prange
 from steamlab.core.grid import PERIODIC, WALL, MacGrid
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import cg_direction, cg_update, dot, laplacian_apply_bc, laplacian_diagonal_bc, subtract_mean
-from steamlab.pressure.jacobi import (
-    SERIAL_CELLS,
-    MatrixFreeProjection,
-    Workspace,
-    check_int,
-    copy_into,
-    fill,
-    residual_bc,
-)
+from steamlab.kernels.krylov import box_pcg
+from steamlab.kernels.mac import SERIAL_CELLS, dot, fill, laplacian_diagonal_bc, residual_bc, subtract_mean
+from steamlab.pressure import Projection, Workspace, check_common, check_int
 from steamlab.pressure.sor import axis_matrix, sweep_backward, sweep_forward
 
 DENSE_MAX = 512  # coarsest levels up to this many cells are solved by a dense inverse
 _MIN_COARSE = 2  # no level has an axis shorter than this (unless the grid has)
-_MAX_RESTARTS = 4
 
 
 # ---------------------------------------------------------------- transfers
@@ -292,10 +284,14 @@ def vcycle(xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs
 
 
 @jit
-def precondition(
-    r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed, partial
-):
-    """``z = M^-1 r`` (r and z are level 0 of bs and xs); returns r . z."""
+def precondition(pc, r, z, partial):
+    """``z = M^-1 r`` (r and z are level 0 of ``bs`` and ``xs``); returns r . z.
+
+    ``pc = (xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt,
+    closed)``: the level buffers of :class:`MgpcgWorkspace` and the cycle's settings
+    (:meth:`MgpcgWorkspace.cycle`).
+    """
+    xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed = pc
     vcycle(xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, partial)
     if closed:
         subtract_mean(z, partial)
@@ -303,77 +299,15 @@ def precondition(
 
 
 @jit
-def mgpcg_solve(
-    b,
-    bb,
-    x,
-    r,
-    z,
-    s,
-    q,
-    xs,
-    bs,
-    rs,
-    ds,
-    ids,
-    t1s,
-    t2s,
-    offs,
-    dims,
-    nlev,
-    minv,
-    dense,
-    nu,
-    ncs,
-    bx,
-    by,
-    bt,
-    closed,
-    partial,
-    tol,
-    max_iter,
-    warm,
-):
+def mgpcg_solve(b, bb, x, r, z, s, q, pc, partial, tol, max_iter, warm):
     """Solve A x = b in place by V-cycle-preconditioned CG; returns (iterations, ||b - A x|| / ||b||).
 
-    ``r`` and ``z`` must be the level-0 views of ``bs`` and ``xs``.  Stops when the true
-    relative residual is <= ``tol`` or after ``max_iter`` iterations; restarts from the true
-    residual (a few times at most) when the recursive one has drifted from it.
+    ``r`` and ``z`` must be the level-0 views of ``bs`` and ``xs`` (``pc``, see
+    :func:`precondition`).  Stops when the true relative residual is <= ``tol`` or after
+    ``max_iter`` iterations; restarts from the true residual (a few times at most) when the
+    recursive one has drifted from it (:func:`steamlab.kernels.krylov.box_pcg`).
     """
-    target = tol * tol * bb
-    rr = np.inf
-    if warm:
-        rr = residual_bc(b, x, r, bx, by, bt, partial)
-    if not (rr <= bb):
-        fill(x, 0.0)
-        copy_into(b, r)
-        rr = bb
-    it = 0
-    restarts = 0
-    while rr > target and it < max_iter and restarts <= _MAX_RESTARTS:
-        restarts += 1
-        rz = precondition(
-            r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed, partial
-        )
-        copy_into(z, s)
-        while it < max_iter:
-            sq = laplacian_apply_bc(s, q, bx, by, bt, partial)
-            if not (sq > 0.0):
-                break
-            alpha = rz / sq
-            rr = cg_update(x, r, s, q, alpha, partial)
-            it += 1
-            if not (rr > target):
-                break
-            rz_new = precondition(
-                r, z, xs, bs, rs, ds, ids, t1s, t2s, offs, dims, nlev, minv, dense, nu, ncs, bx, by, bt, closed, partial
-            )
-            cg_direction(s, z, rz_new / rz)
-            rz = rz_new
-        rr = residual_bc(b, x, r, bx, by, bt, partial)
-        if rr != rr:
-            break
-    return it, math.sqrt(rr / bb)
+    return box_pcg(precondition, pc, b, bb, x, r, z, s, q, partial, tol, max_iter, warm, pc[14], pc[15], pc[16])
 
 
 # ---------------------------------------------------------------- set-up
@@ -399,7 +333,7 @@ def dense_matrix(grid_axes_) -> np.ndarray:
     )
 
 
-class _MgWorkspace(Workspace):
+class MgpcgWorkspace(Workspace):
     """Flat per-level buffers (solution, right-hand side, residual, diagonal and its inverse),
     the transfer scratch, the CG vectors and the coarsest level's dense inverse."""
 
@@ -436,69 +370,37 @@ class _MgWorkspace(Workspace):
     def _view(self, buf, lv):
         return buf[self.offs[lv] : self.offs[lv + 1]].reshape(self.shapes[lv])
 
+    def cycle(self, params) -> tuple:
+        """The preconditioner's data for :func:`precondition`: the level buffers and the
+        cycle's settings (``params.smoothing``, ``params.coarse_sweeps``)."""
+        bx, by, bt = self.codes
+        return (
+            self.xs,
+            self.bs,
+            self.rs,
+            self.ds,
+            self.ids,
+            self.t1s,
+            self.t2s,
+            self.offs,
+            self.dims,
+            self.nlev,
+            self.minv,
+            self.dense,
+            int(params.smoothing),
+            int(params.coarse_sweeps),
+            bx,
+            by,
+            bt,
+            self.closed,
+        )
+
     def apply_preconditioner(self, r, z, params) -> float:
         """z = M^-1 r (copies through level 0's buffers; for tests); returns r . z."""
         self.r[...] = r
-        bx, by, bt = self.codes
-        rz = precondition(
-            self.r,
-            self.z,
-            self.xs,
-            self.bs,
-            self.rs,
-            self.ds,
-            self.ids,
-            self.t1s,
-            self.t2s,
-            self.offs,
-            self.dims,
-            self.nlev,
-            self.minv,
-            self.dense,
-            int(params.smoothing),
-            int(params.coarse_sweeps),
-            bx,
-            by,
-            bt,
-            self.closed,
-            self.partial,
-        )
+        rz = precondition(self.cycle(params), self.r, self.z, self.partial)
         z[...] = self.z
         return float(rz)
-
-    def _solve(self, x, bb, params):
-        bx, by, bt = self.codes
-        return mgpcg_solve(
-            self.b,
-            bb,
-            x,
-            self.r,
-            self.z,
-            self.s,
-            self.q,
-            self.xs,
-            self.bs,
-            self.rs,
-            self.ds,
-            self.ids,
-            self.t1s,
-            self.t2s,
-            self.offs,
-            self.dims,
-            self.nlev,
-            self.minv,
-            self.dense,
-            int(params.smoothing),
-            int(params.coarse_sweeps),
-            bx,
-            by,
-            bt,
-            self.closed,
-            self.partial,
-            float(params.tol),
-            int(params.max_iter),
-            bool(params.warm_start),
-        )
 
 
 # ---------------------------------------------------------------- the plugin
@@ -520,15 +422,33 @@ class MgpcgParams:
 
 
 @register("pressure", "mgpcg", MgpcgParams)
-class MgpcgSolver(MatrixFreeProjection):
+class MgpcgSolver(Projection):
     """CG preconditioned by a geometric multigrid V-cycle (McAdams et al. 2010); iterations nearly flat in n."""
 
     def check_params(self, params) -> None:
+        check_common(params)
         check_int(params.smoothing, "smoothing")
         check_int(params.coarse_sweeps, "coarse_sweeps")
 
-    def make_workspace(self, grid: MacGrid) -> Workspace:
-        return _MgWorkspace(grid)
+    def make_workspace(self, grid: MacGrid) -> MgpcgWorkspace:
+        return MgpcgWorkspace(grid)
+
+    def solve(self, ws: MgpcgWorkspace, x, bb: float) -> tuple[int, float]:
+        pr = self.params
+        return mgpcg_solve(
+            ws.b,
+            bb,
+            x,
+            ws.r,
+            ws.z,
+            ws.s,
+            ws.q,
+            ws.cycle(pr),
+            ws.partial,
+            float(pr.tol),
+            int(pr.max_iter),
+            bool(pr.warm_start),
+        )
 
     def levels(self, grid: MacGrid) -> list[tuple[int, int, int]]:
         """(nz, ny, nx) of the multigrid levels used on ``grid``."""

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.pressure.iccg import IccgSolver, _Workspace, a_diagonal
+from steamlab.kernels.mac import diagonal_cell_bc
+from steamlab.pressure.iccg import IccgSolver
 
 
 @dataclass
@@ -40,7 +41,7 @@ def mic0_factor(inv_e, tau, sigma, bx, by, bt):
     for k in range(nz):
         for j in range(ny):
             for i in range(nx):
-                d = a_diagonal(i, j, k, nx, ny, nz, bx, by, bt)
+                d = diagonal_cell_bc(i, j, k, nx, ny, nz, bx, by, bt)
                 e = d
                 if i > 0:
                     e -= (1.0 + tau * ((j < ny - 1) + (k < nz - 1))) * inv_e[k, j, i - 1]
@@ -57,11 +58,10 @@ def mic0_factor(inv_e, tau, sigma, bx, by, bt):
 class Mic0Solver(IccgSolver):
     """MIC(0)-preconditioned CG for the pressure projection (otherwise as pressure=iccg)."""
 
-    def __init__(self, params: Mic0Params, grid=None, **context):
+    def check_params(self, params) -> None:
         if not 0.0 <= params.tau <= 1.0:
             raise ValueError(f"pressure.tau={params.tau!r} is not allowed: a blend in [0, 1] (0 is IC(0))")
-        super().__init__(params, grid=grid, **context)
+        super().check_params(params)
 
-    def _make_workspace(self, grid) -> _Workspace:
-        tau = self.params.tau
-        return _Workspace(grid, factor=lambda inv_e, bx, by, bt: mic0_factor(inv_e, tau, 0.25, bx, by, bt))
+    def factor(self, inv_e, bx, by, bt) -> None:
+        mic0_factor(inv_e, self.params.tau, 0.25, bx, by, bt)

@@ -48,15 +48,10 @@ from numba import prange
 from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.pressure.jacobi import (
-    SERIAL_CELLS,
-    MatrixFreeProjection,
-    Workspace,
-    check_int,
-    fill,
-    neighbour_cell,
-    residual_bc,
-)
+from steamlab.kernels.krylov import box_residual, start
+from steamlab.kernels.mac import SERIAL_CELLS, laplacian_diagonal_bc, residual_bc
+from steamlab.pressure import Projection, Workspace, check_common, check_int
+from steamlab.pressure.jacobi import neighbour_cell
 
 
 @jit(inline="always")
@@ -168,12 +163,7 @@ def sweep_backward(x, b, d, inv_d, omega, bx, by, bt):
 def sor_solve(b, bb, x, r, d, inv_d, omega, bx, by, bt, partial, tol, max_iter, check_every, warm):
     """Red-black SOR on A x = b in place (``r`` scratch); returns (sweeps, ||b - A x|| / ||b||)."""
     target = tol * tol * bb
-    rr = np.inf
-    if warm:
-        rr = residual_bc(b, x, r, bx, by, bt, partial)
-    if not (rr <= bb):
-        fill(x, 0.0)
-        rr = bb
+    rr = start(box_residual, (bx, by, bt), b, bb, x, r, partial, warm, False)  # a worse warm start is dropped
     it = 0
     while rr > target and it < max_iter:
         sweep_forward(x, b, d, inv_d, omega, bx, by, bt)
@@ -255,38 +245,25 @@ class SorParams:
     check_every: int = 10
 
 
-class _SorWorkspace(Workspace):
+class SorWorkspace(Workspace):
+    """A's diagonal ``d``, its inverse, a residual array and the grid's omega besides
+    :class:`steamlab.pressure.Workspace`'s arrays."""
+
     def __init__(self, grid: MacGrid, omega):
         super().__init__(grid)
+        self.d = np.zeros(grid.shape)
+        laplacian_diagonal_bc(self.d, *self.codes)
+        self.inv_d = 1.0 / self.d
         self.r = np.zeros(grid.shape)
         self.omega = optimal_omega(grid, float(self.d.max())) if omega is None else float(omega)
 
-    def _solve(self, x, bb, params):
-        bx, by, bt = self.codes
-        return sor_solve(
-            self.b,
-            bb,
-            x,
-            self.r,
-            self.d,
-            self.inv_d,
-            self.omega,
-            bx,
-            by,
-            bt,
-            self.partial,
-            float(params.tol),
-            int(params.max_iter),
-            int(params.check_every),
-            bool(params.warm_start),
-        )
-
 
 @register("pressure", "sor", SorParams)
-class SorSolver(MatrixFreeProjection):
+class SorSolver(Projection):
     """Red-black SOR (matrix-free, warm-started), omega optimal for the grid by default; O(n) sweeps."""
 
     def check_params(self, params) -> None:
+        check_common(params)
         om = params.omega
         if om is not None and not (isinstance(om, (int, float)) and not isinstance(om, bool) and 0.0 < om < 2.0):
             raise ValueError(
@@ -294,8 +271,26 @@ class SorSolver(MatrixFreeProjection):
             )
         check_int(params.check_every, "check_every")
 
-    def make_workspace(self, grid: MacGrid) -> Workspace:
-        return _SorWorkspace(grid, self.params.omega)
+    def make_workspace(self, grid: MacGrid) -> SorWorkspace:
+        return SorWorkspace(grid, self.params.omega)
+
+    def solve(self, ws: SorWorkspace, x, bb: float) -> tuple[int, float]:
+        pr = self.params
+        return sor_solve(
+            ws.b,
+            bb,
+            x,
+            ws.r,
+            ws.d,
+            ws.inv_d,
+            ws.omega,
+            *ws.codes,
+            ws.partial,
+            float(pr.tol),
+            int(pr.max_iter),
+            int(pr.check_every),
+            bool(pr.warm_start),
+        )
 
     def omega(self, grid: MacGrid) -> float:
         """The relaxation factor used on ``grid``."""

@@ -1,4 +1,4 @@
-"""``render=none``: no frames (the ray caster arrives with the render issue)."""
+"""``render=none``: no frames and no rendering cost (``render=raycast`` draws them)."""
 
 from dataclasses import dataclass
 

@@ -145,6 +145,55 @@ def test_drag_dt0_changes_nothing_and_air_speed_is_kept(name):
     np.testing.assert_allclose(d.vz[:40], 0.5, atol=1e-14)
 
 
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_plugin_has_its_kinds_interface_and_capabilities(kind):
+    from steamlab.core import protocols
+
+    interface = {
+        "advection": protocols.Advector,
+        "diffusion": protocols.Diffuser,
+        "pressure": protocols.PressureSolver,
+        "noise": protocols.Noise,
+        "drag": protocols.DragLaw,
+        "render": protocols.Renderer,
+    }[kind]
+    for name in names(kind):
+        plugin = build(kind, default_cfg(kind, name), grid=GRID, dt=0.1)
+        assert isinstance(plugin, interface), (kind, name)
+        assert protocols.capabilities(plugin) == protocols.capabilities(type(plugin))
+
+
+def test_capabilities_fall_back_to_the_legacy_attributes_then_the_defaults():
+    from steamlab.core.protocols import Capabilities, capabilities
+
+    class Legacy:
+        SIDES = ["wall", "periodic"]
+        SOLIDS = True
+
+    class Declared(Legacy):
+        CAPABILITIES = Capabilities(tops=("open", "wall"), conservative=True)
+
+    assert capabilities(object) == Capabilities()
+    assert capabilities(Legacy()) == Capabilities(sides=("wall", "periodic"), solids=True)
+    assert capabilities(Declared) == Capabilities(tops=("open", "wall"), conservative=True)
+
+
+def test_an_alias_selects_its_plugin_and_is_not_one_of_its_own():
+    """A registry alias (a plugin's old name) builds that plugin, and is counted nowhere as a plugin."""
+    from steamlab.core.registry import PluginError, alias, aliases, register
+
+    for kind in KINDS:
+        for old, name in aliases(kind).items():
+            assert old not in names(kind) and name in names(kind)
+            assert info(kind, old) is info(kind, name)
+            assert type(build(kind, {**default_cfg(kind, name), "name": old}, grid=GRID)) is info(kind, name).cls
+    assert aliases("pressure") == {"masked_iccg": "masked_mic0"}
+    with pytest.raises(PluginError, match="is a registered plugin"):
+        alias("pressure", "iccg")(info("pressure", "mgpcg").cls)
+    with pytest.raises(PluginError, match="already an alias"):
+        register("pressure", "masked_iccg", info("pressure", "masked_mic0").params)(type("Other", (), {}))
+
+
 def test_unknown_plugin_lists_the_valid_ones():
     from steamlab.core.registry import PluginError
 

@@ -34,6 +34,7 @@ import numpy as np
 import pytest
 
 from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import capabilities
 from steamlab.core.registry import build, info, names
 
 NS = (8, 16, 32)
@@ -58,8 +59,8 @@ def cases():
     out = []
     for name in names("pressure"):
         cls = info("pressure", name).cls
-        for sides in getattr(cls, "SIDES", ("wall",)):
-            for top in getattr(cls, "TOPS", ("open",)):
+        for sides in capabilities(cls).sides:
+            for top in capabilities(cls).tops:
                 out.append(pytest.param(name, sides, top, id=f"{name}-{sides}-{top}"))
     return out
 

@@ -189,7 +189,8 @@ def test_pip_install_lays_out_the_same_entry_points(tmp_path):
 
 
 def test_the_plugin_listing_shows_it_with_its_config_defaults(site, tmp_path):
-    r = run(["-c", "from steamlab.cli.plugins import plugins_main; plugins_main()", "advection", "--json"], site, tmp_path)
+    code = "from steamlab.cli.plugins import plugins_main; plugins_main()"
+    r = run(["-c", code, "advection", "--json"], site, tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     listing = json.loads(r.stdout)["advection"]
     assert "donor_cell" in listing and "muscl" in listing

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import capabilities
 from steamlab.core.registry import build, info, names
 
 SEMI_LAGRANGIAN_FAMILY = ("semi_lagrangian", "maccormack", "bfecc")
@@ -27,7 +28,7 @@ def cfg(name, **kw):
 
 
 def periodic_schemes():
-    return [n for n in names("advection") if "periodic" in getattr(info("advection", n).cls, "SIDES", ())]
+    return [n for n in names("advection") if "periodic" in capabilities(info("advection", n).cls).sides]
 
 
 @pytest.mark.parametrize("name", [n for n in SEMI_LAGRANGIAN_FAMILY])
@@ -109,7 +110,7 @@ def test_every_scheme_declares_or_is_refused(name):
 
     cls = info("advection", name).cls
     g = MacGrid(4, 4, 4, sides="periodic")
-    if "periodic" in getattr(cls, "SIDES", ("wall",)):
+    if "periodic" in capabilities(cls).sides:
         check_boundaries("advection", name, cls, g)
     else:
         with pytest.raises(ValueError, match="does not support grid.sides=periodic"):

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import capabilities
 from steamlab.core.registry import build, names
 from steamlab.diffusion.bc import Boundary, Rules
 from steamlab.diffusion.explicit import Explicit, ExplicitParams
@@ -142,7 +143,8 @@ def test_bad_descriptors_and_shapes_are_refused():
 def test_every_plugin_declares_every_boundary_kind():
     for name in names("diffusion"):
         d = build("diffusion", {"name": name})
-        assert set(d.SIDES) == {"wall", "periodic", "open"} and set(d.TOPS) == {"open", "wall"}
+        caps = capabilities(d)
+        assert set(caps.sides) == {"wall", "periodic", "open"} and set(caps.tops) == {"open", "wall"}
 
 
 # --- the heat kernel across periodic seams -----------------------------------------------

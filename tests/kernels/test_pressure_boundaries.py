@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from steamlab.core.grid import MacGrid
+from steamlab.core.protocols import capabilities
 from steamlab.core.registry import build, info, names
 from steamlab.kernels.mac import divergence_max, enforce_boundaries, laplacian_apply_bc, scaled_divergence
 
@@ -49,8 +50,8 @@ def dense_operator(g: MacGrid) -> np.ndarray:
 def cases():
     for name in names("pressure"):
         cls = info("pressure", name).cls
-        for sides in getattr(cls, "SIDES", ("wall",)):
-            for top in getattr(cls, "TOPS", ("open",)):
+        for sides in capabilities(cls).sides:
+            for top in capabilities(cls).tops:
                 yield pytest.param(name, sides, top, id=f"{name}-{sides}-{top}")
 
 

@@ -75,16 +75,16 @@ def test_axis_transform_diagonalises_the_1d_operator(code, n):
 def test_blas_transform_matches_the_loop_twin(sides):
     """The solver's BLAS transforms equal the plain numba loops (forward and inverse), and invert each other."""
     from steamlab.core.grid import MacGrid
-    from steamlab.pressure.fft import _transform_xy
+    from steamlab.pressure.fft import transform_xy
 
     g = MacGrid(7, 5, 4, sides=sides)
-    s = FftSolver(FftParams(), grid=g)
+    ws = FftSolver(FftParams(), grid=g).workspace(g)
     a = np.random.default_rng(3).standard_normal(g.shape)
     for inverse in (False, True):
         ref, out = np.zeros(g.shape), np.zeros(g.shape)
-        _transform_xy(a, s.cx, s.cy, np.zeros(g.shape), ref, inverse)
-        s._transform(a, out, inverse)
+        transform_xy(a, ws.cx, ws.cy, np.zeros(g.shape), ref, inverse)
+        ws.transform(a, out, inverse)
         np.testing.assert_allclose(out, ref, atol=1e-13)
     back = np.zeros(g.shape)
-    s._transform(out, back, False)
+    ws.transform(out, back, False)
     np.testing.assert_allclose(back, a, atol=1e-13)

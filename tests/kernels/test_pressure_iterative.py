@@ -12,19 +12,21 @@ import numpy as np
 import pytest
 
 from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
+from steamlab.core.protocols import capabilities
 from steamlab.core.registry import build, info
 from steamlab.kernels.mac import (
     divergence_max,
     enforce_boundaries,
     laplacian_apply_bc,
     laplacian_diagonal_bc,
+    residual_bc,
     scaled_divergence,
 )
-from steamlab.pressure.jacobi import JacobiParams, JacobiSolver, neighbour_cell, neighbour_row, residual_bc
+from steamlab.pressure.jacobi import JacobiParams, JacobiSolver, neighbour_cell, neighbour_row
 from steamlab.pressure.mgpcg import (
     MgpcgParams,
     MgpcgSolver,
-    _MgWorkspace,
+    MgpcgWorkspace,
     dense_matrix,
     level_shapes,
     prolong_add,
@@ -223,7 +225,7 @@ def test_vcycle_is_a_symmetric_positive_definite_preconditioner(shape, sides, to
     """(16, 8, 12): 3 levels; (10, 12, 14): 2 levels with a dense coarsest; (7, 9, 11): one level
     of 693 cells, smoothed (odd periodic sides wrap a colour onto itself); (5, 3, 4): dense only."""
     g = MacGrid(shape[2], shape[1], shape[0], sides=sides, top=top)
-    ws = _MgWorkspace(g)
+    ws = MgpcgWorkspace(g)
     params = MgpcgParams()
     rng = np.random.default_rng(4)
     vecs = [rng.standard_normal(g.shape) for _ in range(3)]
@@ -333,6 +335,7 @@ def test_thread_count_does_not_change_results(name):
 
 @pytest.mark.parametrize("sides, top", KINDS, ids=KIND_IDS)
 def test_serial_and_parallel_drivers_agree_bitwise(sides, top):
+    from steamlab.kernels import mac
     from steamlab.pressure import jacobi as jm
     from steamlab.pressure import mgpcg as mm
     from steamlab.pressure import sor as sm
@@ -344,8 +347,8 @@ def test_serial_and_parallel_drivers_agree_bitwise(sides, top):
     d = np.zeros(g.shape)
     laplacian_diagonal_bc(d, bx, by, bt)
     pair = []
-    serial = (jm._residual_ser, jm._jacobi_ser, sm._colour_ser)
-    parallel = (jm._residual_par, jm._jacobi_par, sm._colour_par)
+    serial = (mac._residual_ser, jm._jacobi_ser, sm._colour_ser)
+    parallel = (mac._residual_par, jm._jacobi_par, sm._colour_par)
     for res, jac, col in (serial, parallel):
         r, y, z, part = np.zeros(g.shape), np.zeros(g.shape), x.copy(), np.zeros(g.nz)
         res(b, x, r, bx, by, bt, part)
@@ -474,7 +477,7 @@ def test_project_allocates_nothing():
 def test_params_validation_and_registration(name):
     cls = info("pressure", name).cls
     assert cls.plugin_kind == "pressure" and cls.plugin_name == name
-    assert cls.SIDES == ("wall", "periodic", "open") and cls.TOPS == ("open", "wall")
+    assert capabilities(cls).sides == ("wall", "periodic", "open") and capabilities(cls).tops == ("open", "wall")
     defaults = {f.name: f.default for f in dataclasses.fields(info("pressure", name).params)}
     assert defaults["tol"] == 1e-6 and defaults["warm_start"] is True
     bad = [

@@ -1,6 +1,6 @@
 """Solid obstacles (steamlab.physics.solids) in every stage that honours them, against independent answers.
 
-- the masked projection (pressure=masked_iccg) against a sparse direct solve of the Poisson problem
+- the masked projection (pressure=masked_mic0) against a sparse direct solve of the Poisson problem
   assembled here face by face from the definition (fluid cells only, Neumann at walls and solid
   faces, a p = 0 ghost beyond an open side or top, periodic wrap), and against ``iccg`` without solids;
 - invariants of the projection that hold exactly (a discrete curl is left alone, flux through
@@ -33,7 +33,7 @@ from steamlab.physics.droplets import DropletPhysics
 from steamlab.physics.emitter import Emitter
 from steamlab.physics.solids import Solids, SolidsError, build_solids, max_closed_face_speed
 from steamlab.pressure.iccg import IccgParams, IccgSolver
-from steamlab.pressure.masked_iccg import MaskedIccg, MaskedIccgParams
+from steamlab.pressure.masked_mic0 import MaskedMic0, MaskedMic0Params
 
 BOUNDARIES = list(itertools.product(("wall", "periodic", "open"), ("open", "wall")))
 BC_IDS = [f"{s}-{t}" for s, t in BOUNDARIES]
@@ -238,7 +238,7 @@ def test_masked_projection_matches_sparse_direct_solve(geom, sides, top):
     ur, vr, wr, pr, labels, anchored = reference_projection(g, cell, u0, v0, w0, dt, rho)
     u, v, w = u0.copy(), v0.copy(), w0.copy()
     p = np.zeros(g.shape)
-    st = MaskedIccg(MaskedIccgParams(tol=1e-12, max_iter=5000), grid=g, solids=sol).project(g, u, v, w, dt, rho, p)
+    st = MaskedMic0(MaskedMic0Params(tol=1e-12, max_iter=5000), grid=g, solids=sol).project(g, u, v, w, dt, rho, p)
     assert st.converged, st
     for name, mine, ref in (("u", u, ur), ("v", v, vr), ("w", w, wr)):
         np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-9, err_msg=name)
@@ -281,7 +281,7 @@ def face_inner(g, a, b):
 
 @pytest.mark.parametrize("empty", ["none", "zero-mask"])
 @pytest.mark.parametrize("sides,top", BOUNDARIES, ids=BC_IDS)
-def test_masked_iccg_without_solids_is_iccg(sides, top, empty):
+def test_masked_mic0_without_solids_is_iccg(sides, top, empty):
     g = MacGrid(7, 6, 5, h=0.7, sides=sides, top=top)
     sol = None if empty == "none" else Solids.from_mask(g, np.zeros(g.shape, np.uint8))
     u0, v0, w0 = random_velocity(g, seed=3)
@@ -289,7 +289,7 @@ def test_masked_iccg_without_solids_is_iccg(sides, top, empty):
     a = [x.copy() for x in (u0, v0, w0)]
     b = [x.copy() for x in (u0, v0, w0)]
     pa, pb = np.zeros(g.shape), np.zeros(g.shape)
-    sa = MaskedIccg(MaskedIccgParams(tol=1e-12), grid=g, solids=sol).project(g, *a, dt, rho, pa)
+    sa = MaskedMic0(MaskedMic0Params(tol=1e-12), grid=g, solids=sol).project(g, *a, dt, rho, pa)
     sb = IccgSolver(IccgParams(tol=1e-12), grid=g).project(g, *b, dt, rho, pb)
     assert sa.converged and sb.converged
     for x, y in zip(a, b):
@@ -313,7 +313,7 @@ def test_dt_zero_only_zeroes_the_closed_faces(sides, top, with_solids):
     u, v, w = u0.copy(), v0.copy(), w0.copy()
     p0 = np.random.default_rng(1).standard_normal(g.shape)
     p = p0.copy()
-    st = MaskedIccg(MaskedIccgParams(tol=1e-12), grid=g, solids=sol).project(g, u, v, w, 0.0, 1.0, p)
+    st = MaskedMic0(MaskedMic0Params(tol=1e-12), grid=g, solids=sol).project(g, u, v, w, 0.0, 1.0, p)
     assert st.iterations == 0
     for a, a0, m in zip((u, v, w), (u0, v0, w0), open_faces_np(g, cell)):
         assert np.array_equal(a[m], a0[m])
@@ -368,7 +368,7 @@ def test_divergence_free_field_is_left_alone(geom, sides, top):
         assert np.all(a[~m] == 0.0)
     u, v, w = u0.copy(), v0.copy(), w0.copy()
     p = np.zeros(g.shape)
-    st = MaskedIccg(MaskedIccgParams(tol=1e-12), grid=g, solids=sol).project(g, u, v, w, 0.05, 1.0, p)
+    st = MaskedMic0(MaskedMic0Params(tol=1e-12), grid=g, solids=sol).project(g, u, v, w, 0.05, 1.0, p)
     # b is round-off only: each closed region's sum of it must be made exactly zero, or CG diverges
     assert st.converged, st
     assert np.abs(p).max() < 1e-10
@@ -381,7 +381,7 @@ def test_uniform_flow_without_obstacle_in_periodic_box_is_exactly_unchanged():
     u = np.full(g.shape_u, 0.7)
     v, w = g.zeros("v"), g.zeros("w")
     p = np.ones(g.shape)
-    MaskedIccg(MaskedIccgParams(tol=1e-12), grid=g, solids=None).project(g, u, v, w, 0.1, 1.0, p)
+    MaskedMic0(MaskedMic0Params(tol=1e-12), grid=g, solids=None).project(g, u, v, w, 0.1, 1.0, p)
     assert np.all(u == 0.7) and not v.any() and not w.any()
     assert not p.any()
 
@@ -395,7 +395,7 @@ def test_uniform_flow_past_a_block_conserves_flux_through_every_plane():
     u = np.full(g.shape_u, U)
     v, w = g.zeros("v"), g.zeros("w")
     p = np.zeros(g.shape)
-    st = MaskedIccg(MaskedIccgParams(tol=1e-13), grid=g, solids=sol).project(g, u, v, w, 0.1, 1.0, p)
+    st = MaskedMic0(MaskedMic0Params(tol=1e-13), grid=g, solids=sol).project(g, u, v, w, 0.1, 1.0, p)
     assert st.converged
     # no face of the block carries flow
     s = cell == 1

@@ -88,8 +88,8 @@ def test_onsen_breeze_leans_the_plume_downwind(compose):
 @pytest.mark.parametrize(
     "override, names",
     [
-        ("pressure=fft", "masked_iccg"),
-        ("pressure=iccg", "masked_iccg"),
+        ("pressure=fft", "masked_mic0"),
+        ("pressure=iccg", "masked_mic0"),
         ("advection=semi_lagrangian", "muscl"),
         ("diffusion=implicit", "explicit"),
     ],
@@ -97,6 +97,23 @@ def test_onsen_breeze_leans_the_plume_downwind(compose):
 def test_plugins_that_cannot_honour_solids_refuse(compose, override, names):
     with pytest.raises(ValueError, match=rf"{override.replace('=', '=')} does not honour solid obstacles.*{names}"):
         build_run(compose(["scene=teacup", override, "render=none"]))
+
+
+def test_the_old_name_masked_iccg_still_runs_masked_mic0(compose):
+    """pressure=masked_iccg (the solver's name before it was called masked_mic0, in users' configs
+    and checkpoints) builds the same solver, with the same parameters, and runs a scene with solids;
+    a config that names it directly (as a saved run's config does) resolves too."""
+    from steamlab.core.registry import build
+    from steamlab.pressure.masked_mic0 import MaskedMic0
+
+    cfg = compose(["scene=teacup", "pressure=masked_iccg", "grid.shape=[16,16,16]", "render=none"])
+    assert cfg.pressure == compose(["scene=teacup", "grid.shape=[16,16,16]", "render=none"]).pressure
+    run = build_run(cfg)
+    assert type(run.stepper.pressure) is MaskedMic0
+    run.stepper.initialise()
+    assert run.stepper.step(float(cfg.run.dt)).pressure.converged
+    old = build("pressure", {"name": "masked_iccg", "tol": 1e-8}, grid=run.grid, solids=run.stepper.solids)
+    assert type(old) is MaskedMic0 and old.params.name == "masked_mic0" and old.params.tol == 1e-8
 
 
 def test_viscosity_with_solids_refuses(compose):

@@ -1,4 +1,7 @@
-"""``pressure=masked_iccg``: the projection around solid obstacles, by IC(0)-preconditioned CG.
+"""``pressure=masked_mic0``: the projection around solid obstacles, by modified-IC(0)-preconditioned CG.
+
+(Its old name ``masked_iccg`` still selects it: an alias in the registry and
+``conf/pressure/masked_iccg.yaml``.)
 
 The other solvers are specialised to the box's boundary codes; this one takes its matrix
 from the open faces of :mod:`steamlab.physics.solids` (1 where flow may cross), so walls,
@@ -23,27 +26,19 @@ is the same projection as ``iccg`` (a test checks they agree), only slower.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 from numba import prange
 
 from steamlab.core.grid import PERIODIC, MacGrid
-from steamlab.core.protocols import SolveStats
-from steamlab.core.registry import register
+from steamlab.core.protocols import EVERY_BOX_AND_SOLIDS
+from steamlab.core.registry import alias, register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import (
-    cg_direction,
-    cg_update,
-    dot,
-    enforce_boundaries,
-    scaled_divergence,
-    subtract_gradient_bc,
-    sum_partials,
-)
+from steamlab.kernels.krylov import pcg
+from steamlab.kernels.mac import dot, enforce_boundaries, scaled_divergence, sum_partials
 from steamlab.physics.solids import Solids, mask_faces
-from steamlab.pressure.iccg import _check_solver_params, check_projection
+from steamlab.pressure import Projection, Workspace, check_solver_params
 
 
 @jit(inline="always")
@@ -268,135 +263,158 @@ def _region_mean(a, label, total, count):
                     a[k, j, i] -= total[r] / count[r]
 
 
-@jit
-def pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, inv_e, bx, by, partial, tol, max_iter, warm):
-    """Solve A x = b to ||b - A x|| <= tol ||b||; returns (iterations, relative residual)."""
-    if warm:
-        rr = residual(b, x, r, fu, fv, fw, diag, bx, by, partial)
-    else:
-        x[:, :, :] = 0.0
-        r[:, :, :] = b
-        rr = bb
-    target = tol * tol * bb
-    if rr <= target:
-        return 0, math.sqrt(rr / bb)
+@jit(inline="always")
+def masked_apply(op, x, out, partial):
+    """``out = A x`` for :func:`steamlab.kernels.krylov.pcg`, ``op = (fu, fv, fw, diag, bx, by)``."""
+    fu, fv, fw, diag, bx, by = op
+    return matvec_dot(x, out, fu, fv, fw, diag, bx, by, partial)
+
+
+@jit(inline="always")
+def masked_residual(op, b, x, r, partial):
+    """``r = b - A x`` for :func:`steamlab.kernels.krylov.pcg`, ``op = (fu, fv, fw, diag, bx, by)``."""
+    fu, fv, fw, diag, bx, by = op
+    return residual(b, x, r, fu, fv, fw, diag, bx, by, partial)
+
+
+@jit(inline="always")
+def masked_precondition(pc, r, z, partial):
+    """``z = M^-1 r`` for :func:`steamlab.kernels.krylov.pcg`, ``pc = (fu, fv, fw, inv_e)``; returns r . z."""
+    fu, fv, fw, inv_e = pc
     ic0_apply(fu, fv, fw, inv_e, r, z)
-    s[:, :, :] = z
-    rz = dot(r, z, partial)
-    it = 0
-    while it < max_iter:
-        it += 1
-        sq = matvec_dot(s, q, fu, fv, fw, diag, bx, by, partial)
-        if sq <= 0.0:
-            break
-        rr = cg_update(x, r, s, q, rz / sq, partial)
-        if rr <= target:
-            break
-        ic0_apply(fu, fv, fw, inv_e, r, z)
-        rz_new = dot(r, z, partial)
-        cg_direction(s, z, rz_new / rz)
-        rz = rz_new
+    return dot(r, z, partial)
+
+
+@jit
+def masked_pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, inv_e, bx, by, partial, tol, max_iter, warm):
+    """Solve A x = b to ||b - A x|| <= tol ||b|| by plain CG (one pass, no restart; the reported
+    residual is the recursively updated one); returns (iterations, relative residual)."""
+    it, rr = pcg(
+        masked_apply,
+        masked_residual,
+        (fu, fv, fw, diag, bx, by),
+        masked_precondition,
+        (fu, fv, fw, inv_e),
+        b,
+        bb,
+        x,
+        r,
+        z,
+        s,
+        q,
+        partial,
+        tol * tol * bb,
+        max_iter,
+        warm,
+        False,
+    )
     return it, math.sqrt(rr / bb)
 
 
+class MaskedWorkspace(Workspace):
+    """The matrix of the open faces (``sol`` the solids, ``diag`` A's diagonal), the modified
+    IC(0) factor's 1 / E, the CG vectors and the closed regions, besides
+    :class:`steamlab.pressure.Workspace`'s arrays."""
+
+    def __init__(self, grid: MacGrid, solids: Solids | None, tau: float):
+        super().__init__(grid)
+        sol = (
+            solids
+            if solids is not None and solids.grid == grid
+            else Solids.from_mask(grid, np.zeros(grid.shape, np.uint8))
+        )
+        self.sol = sol
+        bx, by = grid.codes[0], grid.codes[1]
+        self.bx, self.by = bx, by
+        self.diag = np.zeros(grid.shape)
+        diagonal(sol.fu, sol.fv, sol.fw, sol.cell, bx, by, self.diag)
+        self.inv_e = np.zeros(grid.shape)
+        ic0_factor(sol.fu, sol.fv, sol.fw, self.diag, self.inv_e, float(tau))
+        self.r, self.z, self.s, self.q = (np.zeros(grid.shape) for _ in range(4))
+        self.region = np.zeros(grid.shape, np.int64)
+        self.n_regions = closed_regions(
+            sol.cell, sol.fu, sol.fv, sol.fw, bx, by, self.region, np.zeros(grid.ncells, np.int64)
+        )
+        self.region_total, self.region_count = np.zeros(self.n_regions), np.zeros(self.n_regions, np.int64)
+
+
 @dataclass
-class MaskedIccgParams:
+class MaskedMic0Params:
     """``tol``: relative residual ||b - A p|| / ||b||; ``max_iter``: CG iteration cap;
     ``warm_start``: start from the previous pressure."""
 
-    name: str = "masked_iccg"
+    name: str = "masked_mic0"
     tol: float = 1e-6
     max_iter: int = 2000
     warm_start: bool = True
     tau: float = 0.97  # modified IC(0) (Bridson 2008): about half the iterations of plain IC(0), tau = 0
 
 
-@register("pressure", "masked_iccg", MaskedIccgParams)
-class MaskedIccg:
+@alias("pressure", "masked_iccg")
+@register("pressure", "masked_mic0", MaskedMic0Params)
+class MaskedMic0(Projection):
     """Modified-IC(0) CG on the matrix of the open faces: the projection that honours solid obstacles."""
 
-    SIDES = ("wall", "periodic", "open")
-    TOPS = ("open", "wall")
-    SOLIDS = True
+    CAPABILITIES = EVERY_BOX_AND_SOLIDS
 
-    def __init__(self, params: MaskedIccgParams, grid: MacGrid | None = None, solids: Solids | None = None, **context):
-        _check_solver_params(params.tol, params.max_iter)
+    def __init__(self, params: MaskedMic0Params, grid: MacGrid | None = None, solids: Solids | None = None, **context):
+        self.solids = solids
+        super().__init__(params, grid=grid, **context)
+
+    def check_params(self, params) -> None:
+        check_solver_params(params.tol, params.max_iter)
         if not 0.0 <= params.tau <= 1.0:
             raise ValueError(
                 f"pressure.tau={params.tau!r} is not allowed: the MIC(0) modification in [0, 1] (0: IC(0))"
             )
-        self.params = params
-        self.grid = None
-        self.solids = solids
-        if grid is not None:
-            self._setup(grid)
 
-    def _setup(self, grid: MacGrid) -> None:
-        sol = (
-            self.solids
-            if self.solids is not None and self.solids.grid == grid
-            else Solids.from_mask(grid, np.zeros(grid.shape, np.uint8))
-        )
-        self.grid, self._sol = grid, sol
-        self.diag = np.zeros(grid.shape)
-        diagonal(sol.fu, sol.fv, sol.fw, sol.cell, grid.codes[0], grid.codes[1], self.diag)
-        self.inv_e = np.zeros(grid.shape)
-        ic0_factor(sol.fu, sol.fv, sol.fw, self.diag, self.inv_e, float(self.params.tau))
-        self.b, self.r, self.z, self.s, self.q = (np.zeros(grid.shape) for _ in range(5))
-        self.x = np.zeros(grid.shape)
-        self.partial = np.zeros(grid.nz)
-        self.region = np.zeros(grid.shape, np.int64)
-        self.n_regions = closed_regions(
-            sol.cell, sol.fu, sol.fv, sol.fw, grid.codes[0], grid.codes[1], self.region, np.zeros(grid.ncells, np.int64)
-        )
-        self.region_total, self.region_count = np.zeros(self.n_regions), np.zeros(self.n_regions, np.int64)
+    def make_workspace(self, grid: MacGrid) -> MaskedWorkspace:
+        return MaskedWorkspace(grid, self.solids, self.params.tau)
 
-    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
-        """Make (u, v, w) divergence free in the fluid cells, zero on every face that is not open;
-        ``p`` receives the pressure (0 in the solid cells) and is the warm start."""
-        t0 = time.perf_counter()
-        check_projection(grid, u, v, w, dt, rho, p)
-        if grid != self.grid:
-            self._setup(grid)
-        sol = self._sol
-        enforce_boundaries(u, v, w, *grid.codes)
-        mask_faces(u, v, w, sol.fu, sol.fv, sol.fw)
-        if dt == 0.0:
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        scaled_divergence(u, v, w, -grid.h * rho / dt, self.b, self.partial)
-        if self.n_regions:
-            _region_mean(self.b, self.region, self.region_total, self.region_count)
-        bb = dot(self.b, self.b, self.partial)
-        if bb == 0.0:
-            p[...] = 0.0
-            return SolveStats(0, 0.0, True, time.perf_counter() - t0)
-        if not math.isfinite(bb):
-            return SolveStats(0, math.nan, False, time.perf_counter() - t0)
+    def rest(self, grid: MacGrid, u, v, w) -> None:
+        """A step of dt = 0 still zeroes every face that is not open."""
+        self.boundaries(self.workspace(grid), u, v, w)
+
+    def boundaries(self, ws: MaskedWorkspace, u, v, w) -> None:
+        enforce_boundaries(u, v, w, *ws.codes)
+        mask_faces(u, v, w, ws.sol.fu, ws.sol.fv, ws.sol.fw)
+
+    def right_hand_side(self, ws: MaskedWorkspace, u, v, w, scale: float) -> float:
+        """b with zero sum over each closed region; ||b||^2 by :func:`steamlab.kernels.mac.dot`."""
+        scaled_divergence(u, v, w, scale, ws.b, ws.partial)
+        if ws.n_regions:
+            _region_mean(ws.b, ws.region, ws.region_total, ws.region_count)
+        return dot(ws.b, ws.b, ws.partial)
+
+    def solve(self, ws: MaskedWorkspace, x, bb: float) -> tuple[int, float]:
         pr = self.params
-        self.x[...] = p
-        it, res = pcg(
-            self.b,
+        sol = ws.sol
+        return masked_pcg(
+            ws.b,
             bb,
-            self.x,
-            self.r,
-            self.z,
-            self.s,
-            self.q,
+            x,
+            ws.r,
+            ws.z,
+            ws.s,
+            ws.q,
             sol.fu,
             sol.fv,
             sol.fw,
-            self.diag,
-            self.inv_e,
-            grid.codes[0],
-            grid.codes[1],
-            self.partial,
+            ws.diag,
+            ws.inv_e,
+            ws.bx,
+            ws.by,
+            ws.partial,
             float(pr.tol),
             int(pr.max_iter),
             bool(pr.warm_start),
         )
-        if self.n_regions:
-            _region_mean(self.x, self.region, self.region_total, self.region_count)
-        p[...] = self.x
-        subtract_gradient_bc(u, v, w, p, dt / (rho * grid.h), *grid.codes)
-        mask_faces(u, v, w, sol.fu, sol.fv, sol.fw)
-        return SolveStats(it, res, res <= pr.tol, time.perf_counter() - t0)
+
+    def fix_constant(self, ws: MaskedWorkspace, x) -> None:
+        """Each closed region's pressure gets mean zero."""
+        if ws.n_regions:
+            _region_mean(x, ws.region, ws.region_total, ws.region_count)
+
+    def finish(self, ws: MaskedWorkspace, u, v, w) -> None:
+        """The faces that are not open carry nothing after the update either."""
+        mask_faces(u, v, w, ws.sol.fu, ws.sol.fv, ws.sol.fw)
