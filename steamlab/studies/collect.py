@@ -102,7 +102,7 @@ def parse_overrides(lines: list[str]) -> dict[str, tuple[object, str]]:
     return out
 
 
-def _read_job(sweep_dir: Path, path: Path) -> Job:
+def read_job(sweep_dir: Path, path: Path) -> Job:
     import yaml
 
     name = path.relative_to(sweep_dir).as_posix()
@@ -297,7 +297,7 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, xr.Dataset]:
     paths = find_jobs(sweep_dir)
     if not paths:
         raise CollectError(f"{sweep_dir} holds no Hydra job (no */.hydra/overrides.yaml): is it a multirun directory?")
-    jobs = [_read_job(sweep_dir, p) for p in paths]
+    jobs = [read_job(sweep_dir, p) for p in paths]
     ds = sweep_dataset(jobs, sweep_dir)
     table = summary_frame(jobs)
     if ds.sizes.get("run", 0) and "circulation_index" in ds:

@@ -14,8 +14,8 @@ import pytest
 import xarray as xr
 import yaml
 
-from steamlab.studies.collect import _read_job
 from steamlab.studies.collect import collect as collect_sweep
+from steamlab.studies.collect import read_job
 from steamlab.studies.stability import case_row
 
 ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
@@ -102,7 +102,7 @@ def _job(tmp_path, name, status, steps_done, cfl, expect="bounded", budget=1e-14
                 "particle_count": ("time", np.arange(n)),
             }
         ).to_netcdf(p / "diagnostics.nc")
-    return _read_job(tmp_path, p)
+    return read_job(tmp_path, p)
 
 
 def test_outcomes_are_classified(tmp_path):
