@@ -46,7 +46,8 @@ def peer_ports(start: Path | None = None):
         return ports
     except ImportError:
         pass
-    for root in [p for p in [(start or Path.cwd()).resolve()] + list((start or Path.cwd()).resolve().parents)]:
+    here = (start or Path.cwd()).resolve()
+    for root in (here, *here.parents):
         if (root / "benchmarks" / "peers" / "ports.py").is_file():
             sys.path.insert(0, str(root))
             from benchmarks.peers import ports
