@@ -23,8 +23,8 @@ def test_wheel_has_the_package_and_no_peer_port(tmp_path):
     if subprocess.run([sys.executable, "-c", probe]).returncode:
         pytest.skip("no bdist_wheel here (setuptools < 70.1 without the wheel package): pip cannot build offline")
     src = tmp_path / "src"
-    keep = {"steamlab", "conf", "experiments", "hydra_plugins", "benchmarks", "pyproject.toml", "README.md"}
-    for name in keep:
+    src.mkdir()
+    for name in ("steamlab", "conf", "experiments", "hydra_plugins", "benchmarks", "pyproject.toml", "README.md"):
         p = ROOT / name
         if p.is_dir():
             shutil.copytree(p, src / name, ignore=shutil.ignore_patterns("__pycache__"))
