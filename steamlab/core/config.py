@@ -64,6 +64,7 @@ class TermsConfig:
     diffuse_vapor: bool = True
     viscosity: bool = True  # acts only where scene.nu > 0
     particles: bool = True
+    emitter: bool = True  # the water surface: the bottom layer reset to T_bottom, qv_bottom each step
 
 
 @dataclass

@@ -120,9 +120,11 @@ class Stepper:
                 saturation=str(scene.saturation),
                 solids=solids,
             )
-        self.emitter = Emitter(
-            grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise, water=water
-        )
+        self.emitter = None  # terms.emitter=false: the bottom layer is air like any other (validation scenes)
+        if terms.emitter:
+            self.emitter = Emitter(
+                grid, noise, scene.T_bottom, scene.T_bottom_noise, scene.qv_bottom, scene.qv_bottom_noise, water=water
+            )
 
     def diffusion_maxima(self) -> dict:
         """The largest diffusion coefficient (h^2 / time) of each diffused quantity at the start:
@@ -157,7 +159,8 @@ class Stepper:
         for a in (s.u, s.v, s.w, s.p, s.steam):
             a.fill(0.0)
         s.droplets.n = 0
-        self.emitter.apply(s, 0.0)
+        if self.emitter is not None:
+            self.emitter.apply(s, 0.0)
         return dg.field_sum(s.qv) * self.grid.cell_volume
 
     def step(self, dt: float) -> StepReport:
@@ -211,7 +214,8 @@ class Stepper:
             st = self.diffusion.diffuse(g, s.T, self.scene.D_t, dt, s.T_b)
             s.swap_scalar("T")
             rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
-        rep.emitted = self.emitter.apply(s, s.time + dt)
+        if self.emitter is not None:
+            rep.emitted = self.emitter.apply(s, s.time + dt)
         t4 = time.perf_counter()
         sec["scalars"] = t4 - t3
 
