@@ -30,6 +30,7 @@ class GridConfig:
 
 
 PRECISIONS = ("float64", "float32")
+FIELDS_PRECISIONS = ("run", "float32")  # output.fields_precision (docs/outputs.md#fields)
 
 
 @dataclass
@@ -50,6 +51,8 @@ class OutputConfig:
     frames_every: int = 10  # steps between rendered frames (render=none writes none)
     dir: Optional[str] = None  # default: Hydra's output directory
     checkpoint_every: int = 0  # steps between checkpoints in checkpoints/ (0: none)
+    # fields.nc's type: run (run.precision, so the saved water budget closes to round-off) | float32
+    fields_precision: str = "run"
 
 
 @dataclass
@@ -99,6 +102,7 @@ class SceneConfig:
     saturation: str = "thesis"  # thesis: S_a exp(-S_b / (T + S_s)) | buck: water's, T in K (physics/saturation.py)
     # Table 3.1
     rho: float = 1.0
+    rho_reading: str = "forces"  # forces: rho divides the body forces | projection: the thesis's (A.4)-(A.5)
     k_b: float = 1.5
     T_a: float = 1.0
     C_D: float = 0.07
@@ -181,6 +185,7 @@ def store() -> None:
 
 
 UNITS = ("grid", "SI")
+RHO_READINGS = ("forces", "projection")
 
 
 class ConfigError(ValueError):
@@ -239,12 +244,25 @@ def validate(cfg) -> None:
     _need(o.fields_every >= 0, "output.fields_every", o.fields_every, "an integer >= 0 (0: only the last step)")
     _need(o.frames_every >= 0, "output.frames_every", o.frames_every, "an integer >= 0")
     _need(o.checkpoint_every >= 0, "output.checkpoint_every", o.checkpoint_every, "an integer >= 0 (0: no checkpoints)")
+    _need(
+        o.fields_precision in FIELDS_PRECISIONS,
+        "output.fields_precision",
+        o.fields_precision,
+        "one of " + ", ".join(FIELDS_PRECISIONS) + " (run: fields.nc in run.precision)",
+    )
     c = cfg.get("case")
     if c is not None and c.get("expect") is not None:
         _need(c.expect in CASE_OUTCOMES, "case.expect", c.expect, "one of " + ", ".join(CASE_OUTCOMES))
     if c is not None and c.get("budget_tol") is not None:
         _need(c.budget_tol > 0, "case.budget_tol", c.budget_tol, "a relative error > 0, or null (not checked)")
     _need(s.rho > 0, "scene.rho", s.rho, "a density coefficient > 0")
+    _need(
+        s.rho_reading in RHO_READINGS,
+        "scene.rho_reading",
+        s.rho_reading,
+        "forces (rho divides the body forces) or projection (the thesis's inconsistent projection, "
+        "docs/model.md#density)",
+    )
     _need(s.T_a > 0, "scene.T_a", s.T_a, "an ambient temperature > 0 (buoyancy divides by it)")
     _need(s.C_D >= 0, "scene.C_D", s.C_D, "a drag coefficient >= 0")
     _need(s.beta > 0, "scene.beta", s.beta, "a drag exponent > 0")

@@ -72,11 +72,16 @@ class Stepper:
         self.pressure = pressure
         self.drag = drag
         terms = scene.terms
+        # docs/model.md#density: rho divides the body forces (reading "forces"), or only the
+        # pressure gradient of an inconsistent projection (reading "projection", the thesis's (A.4)-(A.5))
+        self.projection_reading = scene.get("rho_reading", "forces") == "projection"
+        force_rho = 1.0 if self.projection_reading else scene.rho
+        self.projection_kw = {"solve_rho": 1.0} if self.projection_reading else {}
         self.forces = []
         if terms.buoyancy and scene.k_b != 0.0:
-            self.forces.append(Buoyancy(scene.k_b, scene.T_a, scene.rho))
+            self.forces.append(Buoyancy(scene.k_b, scene.T_a, force_rho))
         if terms.external_force and any(c != 0.0 for c in scene.wind):
-            self.forces.append(ExternalForce(scene.wind, scene.rho, grid))
+            self.forces.append(ExternalForce(scene.wind, force_rho, grid))
         breeze = scene.get("breeze")
         if terms.external_force and breeze is not None and any(c != 0.0 for c in breeze.velocity):
             self.forces.append(Breeze(breeze.velocity, breeze.relax, breeze.width, grid))
@@ -187,7 +192,7 @@ class Stepper:
                 st = self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), loc=c)
                 rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
             s.swap_velocity()
-        rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p)
+        rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p, **self.projection_kw)
         if self.solids is not None:
             so = self.solids
             rep.solid_face_speed = max_closed_face_speed(s.u, s.v, s.w, so.fu, so.fv, so.fw)

@@ -7,7 +7,8 @@ Interface (:class:`steamlab.core.protocols.PressureSolver`)::
         def project(self, grid, u, v, w, dt, rho, p) -> SolveStats
             # in place: solve lap p = (rho/dt) div u* with the grid's boundary kinds (dp/dn = 0
             # at walls, p = 0 in the ghost beyond an open side or top, periodic sides wrapping),
-            # then u -= (dt/rho) grad p; p holds the pressure
+            # then u -= (dt/rho) grad p; p holds the pressure.  Only under scene.rho_reading=projection
+            # the stepper passes solve_rho=1.0: lap p = (1/dt) div u* instead (docs/model.md#density)
 
 SolveStats.iterations and .residual (relative: ||b - A p|| / ||b||) go to the diagnostics.
 
@@ -161,13 +162,19 @@ class Projection:
     def finish(self, ws: Workspace, u, v, w) -> None:
         """After the velocity update: nothing more."""
 
-    def project(self, grid: MacGrid, u, v, w, dt: float, rho: float, p) -> SolveStats:
+    def project(
+        self, grid: MacGrid, u, v, w, dt: float, rho: float, p, *, solve_rho: float | None = None
+    ) -> SolveStats:
         """Make (u, v, w) discretely divergence free in place; ``p`` receives the pressure.
 
         ``dt`` time step (time), ``rho`` air density (mass / length^3).  ``p`` is the warm
         start of an iterative solver when ``params.warm_start``.  dt == 0 changes nothing
         (:meth:`rest`); a zero divergence changes nothing apart from the boundary faces
         (made to obey the boundary kinds) and sets p = 0; both report 0 iterations.
+
+        ``solve_rho``: the density of the Poisson equation when it is not ``rho``
+        (docs/model.md#density: ``scene.rho_reading=projection`` solves as for rho = 1 and
+        subtracts (dt / rho) grad p, which leaves (1 - 1/rho) of the divergence).
         """
         t0 = time.perf_counter()
         check_projection(grid, u, v, w, dt, rho, p)
@@ -176,7 +183,7 @@ class Projection:
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)
         ws = self.workspace(grid)
         self.boundaries(ws, u, v, w)
-        bb = self.right_hand_side(ws, u, v, w, -grid.h * rho / dt)
+        bb = self.right_hand_side(ws, u, v, w, -grid.h * (rho if solve_rho is None else solve_rho) / dt)
         if bb == 0.0:
             p[...] = 0.0
             return SolveStats(0, 0.0, True, time.perf_counter() - t0)

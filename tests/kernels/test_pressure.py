@@ -260,6 +260,23 @@ def test_projection_divergence_free_and_rho_independent():
     np.testing.assert_allclose(p5, 5.0 * p1, rtol=0, atol=1e-9 * np.abs(p5).max())
 
 
+def test_projection_reading_leaves_one_minus_one_over_rho_of_the_divergence():
+    """docs/model.md#density: solve as for rho = 1, subtract (dt / rho) grad p.  The result is
+    u* - (u* - P u*) / rho, P the consistent projection, so div u = (1 - 1/rho) div u* cell by cell."""
+    u0, v0, w0 = random_velocity(G, np.random.default_rng(11))
+    rho = 5.0
+    ref = np_projection(G, u0, v0, w0, 0.1, 1.0)
+    u, v, w, p = u0.copy(), v0.copy(), w0.copy(), G.zeros()
+    st = solver(tol=1e-12, max_iter=2000).project(G, u, v, w, 0.1, rho, p, solve_rho=1.0)
+    assert st.converged
+    for a, a0, b in zip((u, v, w), (u0, v0, w0), ref[:3]):
+        np.testing.assert_allclose(a, a0 - (a0 - b) / rho, rtol=0, atol=1e-8 * np.abs(a0).max())
+    np.testing.assert_allclose(
+        np_divergence(u, v, w, G.h), (1.0 - 1.0 / rho) * np_divergence(u0, v0, w0, G.h), rtol=0, atol=1e-7
+    )
+    np.testing.assert_allclose(p, ref[3], rtol=0, atol=1e-8 * np.abs(ref[3]).max())  # the rho = 1 pressure
+
+
 def test_iteration_cap():
     u, v, w = random_velocity(G, np.random.default_rng(10))
     st = solver(tol=1e-8, max_iter=2).project(G, u, v, w, 0.1, 1.0, G.zeros())

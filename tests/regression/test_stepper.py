@@ -138,3 +138,25 @@ def test_blow_up_stops_with_field_step_and_keeps_files(compose, tmp_path):
     d = xr.open_dataset(tmp_path / "r" / "diagnostics.nc")
     assert d.sizes["time"] <= 1  # nothing after the bad step
     xr.open_dataset(tmp_path / "r" / "fields.nc").load()
+
+
+def test_rho_readings_agree_at_rho_one_and_differ_at_rho_five(compose):
+    """docs/model.md#density: with rho = 1 the two readings are one computation, bit for bit; with
+    rho = 5 the projection reading leaves a divergence (reported) and lifts more (forces not divided)."""
+    out = {}
+    for rho, reading in ((1.0, "forces"), (1.0, "projection"), (5.0, "forces"), (5.0, "projection")):
+        run = build_run(compose(SMALL + [f"scene.rho={rho}", f"scene.rho_reading={reading}", "pressure=fft"]))
+        run.stepper.initialise()
+        for _ in range(8):
+            run.stepper.step(0.1)
+        out[rho, reading] = snapshot(run.state)
+    for k, a in out[1.0, "forces"].items():
+        assert np.array_equal(a, out[1.0, "projection"][k]), k
+    from steamlab.kernels.mac import divergence_max
+
+    div = {
+        r: divergence_max(out[5.0, r]["u"], out[5.0, r]["v"], out[5.0, r]["w"], 1.0) for r in ("forces", "projection")
+    }
+    assert div["forces"] < 1e-10 < 1e-3 < div["projection"]
+    ke = {r: float((out[5.0, r]["w"] ** 2).sum()) for r in ("forces", "projection")}
+    assert ke["projection"] > 2.0 * ke["forces"]
