@@ -210,9 +210,44 @@ def _table3_1() -> list[Claim]:
 CLAIMS: dict[str, Callable[[], list[Claim]]] = {"table3_1": _table3_1}
 
 
+# a study swept over these overrides is reported once per value, then claim by claim side by side
+SPLIT_KEYS = ("scene.rho_reading",)
+# the thesis's live particle count at 32^3 (section 3), for the droplet line of the report
+THESIS_PARTICLES = (3000, 6000)
+
+
+def _splits(ds: xr.Dataset) -> tuple[str | None, list]:
+    """(coordinate name, values) of the first override of SPLIT_KEYS swept in ``ds`` (None, [None])."""
+    for name, c in ds.coords.items():
+        if c.attrs.get("override_key") in SPLIT_KEYS:
+            vals = list(dict.fromkeys(str(v) for v in c.values))
+            if len(vals) > 1:
+                return name, vals
+    return None, [None]
+
+
+def _claim_table(rows: list[dict]) -> list[str]:
+    lines = ["| claim | metric | left | | right | seeds holding | result |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['text']} | {r['metric']} | {r['left']} | {r['op']} | {r['right']} | "
+            f"{r['share']:.0%} of {r['seeds']} | {'PASS' if r['pass'] else 'FAIL'} |"
+        )
+    return lines
+
+
+def _particles_line(ds: xr.Dataset) -> list[str]:
+    """fig3_1's live droplets over steps 300-600 against the thesis's count, when measured."""
+    if "particle_count" not in ds or "fig3_1" not in set(map(str, ds["scene"].values)):
+        return []
+    vals = _by_scene(ds, window_mean(ds, "particle_count", 300, 600), "fig3_1").values()
+    lo, hi = THESIS_PARTICLES
+    return [f"- fig3_1 live droplets over steps 300-600: {_fmt(vals)} (thesis, 32^3: {lo:,}-{hi:,})"]
+
+
 def report(name: str, ds: xr.Dataset) -> str:
-    """The study's report as markdown: a row per claim with the measured values and pass/fail."""
-    rows = evaluate(ds, CLAIMS[name]())
+    """The study's report as markdown: a row per claim with the measured values and pass/fail; a
+    sweep over ``scene.rho_reading`` gets a table per reading and a summary of which reproduces each claim."""
     n_seeds = len(np.unique(ds["seed"].values)) if "seed" in ds.coords else 1
     lines = [
         f"# Study {name}: measured claims",
@@ -221,14 +256,29 @@ def report(name: str, ds: xr.Dataset) -> str:
         f"over the seeds. Pass: the claim holds for the seed means and in at least {SEED_SHARE:.0%} of "
         "the seeds.",
         "",
-        "| claim | metric | left | | right | seeds holding | result |",
-        "|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['text']} | {r['metric']} | {r['left']} | {r['op']} | {r['right']} | "
-            f"{r['share']:.0%} of {r['seeds']} | {'PASS' if r['pass'] else 'FAIL'} |"
-        )
+    split, values = _splits(ds)
+    if split is None:
+        particles = _particles_line(ds)
+        lines += particles + ([""] if particles else []) + _claim_table(evaluate(ds, CLAIMS[name]()))
+        return "\n".join(lines) + "\n"
+    key = ds[split].attrs["override_key"]
+    results = {}
+    for v in values:
+        sub = ds.isel(run=np.flatnonzero(ds[split].values.astype(str) == v))
+        results[v] = evaluate(sub, CLAIMS[name]())
+        particles = _particles_line(sub)
+        lines += [f"## {key}={v}", ""] + particles + ([""] if particles else []) + _claim_table(results[v]) + [""]
+    lines += [
+        f"## Which {key} reproduces each claim",
+        "",
+        "| claim | " + " | ".join(values) + " | reproduced by |",
+        "|---|" + "---|" * (len(values) + 1),
+    ]
+    for i, r in enumerate(results[values[0]]):
+        passed = [v for v in values if results[v][i]["pass"]]
+        cells = " | ".join("PASS" if results[v][i]["pass"] else "FAIL" for v in values)
+        lines.append(f"| {r['text']} | {cells} | {', '.join(passed) if passed else 'none'} |")
     return "\n".join(lines) + "\n"
 
 

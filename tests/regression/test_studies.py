@@ -73,3 +73,21 @@ def test_failed_runs_are_left_out():
     ds = ds.assign_coords(status=("run", ["completed", "completed", "completed", "failed"]))
     (r,) = evaluate(ds, claim())
     assert r["seeds"] == 1 and r["pass"]
+
+
+def test_report_splits_a_sweep_over_the_rho_reading(monkeypatch):
+    """A sweep over scene.rho_reading is reported per reading, and the summary names the reading
+    under which each claim holds (here: only 'projection' makes a more than b)."""
+    from steamlab.studies import claims as cl
+
+    forces = sweep({"a": [1.0, 1.1, 0.9, 1.0, 1.2], "b": [2.0, 2.1, 1.9, 2.2, 2.0]})
+    proj = sweep({"a": [3.0, 3.1, 2.9, 3.3, 3.2], "b": [2.0, 2.1, 1.9, 2.2, 2.0]})
+    ds = xr.concat([forces, proj.assign_coords(run=[f"p{r}" for r in proj["run"].values])], dim="run")
+    ds = ds.assign_coords(scene_rho_reading=("run", ["forces"] * 10 + ["projection"] * 10))
+    ds["scene_rho_reading"].attrs["override_key"] = "scene.rho_reading"
+    monkeypatch.setitem(cl.CLAIMS, "toy", claim)
+    text = cl.report("toy", ds)
+    assert "## scene.rho_reading=forces" in text and "## scene.rho_reading=projection" in text
+    summary = text.split("reproduces each claim")[1]
+    assert "| a makes more steam than b | FAIL | PASS | projection |" in summary
+    assert "a: 3.1" in text.split("## scene.rho_reading=projection")[1]  # the projection runs' own values
