@@ -103,6 +103,7 @@ class Simulation:
                 solid,
                 int(cfg.output.fields_every),
                 self.last,
+                dtype=outputs.fields_dtype(str(cfg.run.precision), str(cfg.output.get("fields_precision", "run"))),
             )
         )
         checkpoint_every = int(cfg.output.get("checkpoint_every", 0))

@@ -77,7 +77,8 @@ DIMS = {"c": ("z_c", "y_c", "x_c"), "u": ("z_c", "y_c", "x_f"), "v": ("z_c", "y_
 
 
 class FieldsWriter:
-    """Snapshots of the 3-D fields along ``time`` (float32 on disk, a field per variable)."""
+    """Snapshots of the 3-D fields along ``time``, a variable per field, of type ``dtype`` on disk
+    (``f8`` or ``f4``: output.fields_precision, docs/outputs.md#fields)."""
 
     def __init__(self, path: Path, grid: MacGrid, attrs: dict, dtype: str = "f4", units: str = "grid", solid=None):
         si = units == "SI"
@@ -120,13 +121,15 @@ class FieldsWriter:
             _attrs(m, "1", "1 in the cells of a solid obstacle (scene.solids), else 0")
         self.n = 0
 
-    def write(self, state) -> None:
+    def write(self, state, steam=None) -> None:
+        """One snapshot of ``state``; ``steam`` (density per h^3, on cell centres), if given, is
+        written instead of ``state.steam`` (the Fields output passes the live droplets' deposit)."""
         n = self.n
         self.ds["time"][n] = state.time
         self.ds["step"][n] = state.step
         self.ds["particle_count"][n] = state.droplets.n
         for name, (attr, *_rest) in FIELDS.items():
-            self.ds[name][n] = getattr(state, attr)
+            self.ds[name][n] = steam if (name == "steam" and steam is not None) else getattr(state, attr)
         self.n += 1
         self.ds.sync()
 

@@ -11,6 +11,8 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
+
 from steamlab.records.checkpoint import save_checkpoint
 from steamlab.records.frames import frame_path, make_animation, write_frame
 from steamlab.records.netcdf import DiagnosticsWriter, FieldsWriter
@@ -79,25 +81,48 @@ class Diagnostics(Output):
         self.writer.close()
 
 
-class Fields(Output):
-    """Snapshots in ``fields.nc``: at the first step, every ``output.fields_every`` and at the end."""
+def fields_dtype(precision: str, fields_precision: str = "run") -> str:
+    """The NetCDF type of fields.nc: ``f8`` for a float64 run with output.fields_precision=run,
+    else ``f4`` (docs/outputs.md#fields)."""
+    return "f8" if (fields_precision == "run" and precision == "float64") else "f4"
 
-    def __init__(self, path: Path, grid, attrs: dict, units: str, solid, every: int, last: int):
-        self.writer = FieldsWriter(path, grid, attrs, units=units, solid=solid)
+
+class Fields(Output):
+    """Snapshots in ``fields.nc``: at the first step, every ``output.fields_every`` and at the end.
+
+    ``steam`` is the live droplets deposited at the saved instant (density per h^3, by the stepper's
+    own deposit kernel into a scratch array allocated at start), so sum(vapor + steam) h^3 of a
+    snapshot is the water the run holds then.  ``state.steam`` is the stage-1 deposit, which still
+    counts droplets that left in the motion stage; it is read, never changed, here."""
+
+    def __init__(self, path: Path, grid, attrs: dict, units: str, solid, every: int, last: int, dtype: str = "f4"):
+        self.writer = FieldsWriter(path, grid, attrs, dtype=dtype, units=units, solid=solid)
         self.every, self.last = every, last
+        self.steam = None
 
     def start(self, sim) -> None:
-        self.writer.write(sim.state)
+        self.steam = np.zeros_like(sim.state.steam)  # the one scratch array, reused by every snapshot
+        self._write(sim)
 
     def due(self, n: int) -> bool:
         return super().due(n) and n != self.last  # the last one is written by finish
 
+    def _write(self, sim) -> None:
+        physics = sim.stepper.droplet_physics
+        if physics is None:  # no droplets: state.steam stays 0
+            self.writer.write(sim.state)
+            return
+        # the same deposit as stage 1 of the step; it also rebuilds the droplets' cell sort, which
+        # the next step's deposit rebuilds before anything reads it, so the run is unchanged
+        physics.deposit(self.steam)
+        self.writer.write(sim.state, steam=self.steam)
+
     def write(self, sim, n: int) -> None:
-        self.writer.write(sim.state)
+        self._write(sim)
 
     def finish(self, sim, ok: bool) -> None:
         if ok and sim.last >= sim.first:
-            self.writer.write(sim.state)
+            self._write(sim)
         self.writer.close()
 
 
