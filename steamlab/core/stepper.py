@@ -121,9 +121,12 @@ class Stepper:
                 Q=scene.Q if terms.latent_heat else 0.0,
                 particle_mass=scene.particle_mass,
                 seed=seed,
-                surface_layers=1,
+                # no water surface (terms.emitter=false): the bottom layer condenses like any air, and
+                # the floor is a wall for droplets, so a closed box keeps all its water
+                surface_layers=1 if terms.emitter else 0,
                 saturation=str(scene.saturation),
                 solids=solids,
+                floor="water" if terms.emitter else "wall",
             )
         self.emitter = None  # terms.emitter=false: the bottom layer is air like any other (validation scenes)
         if terms.emitter:

@@ -450,10 +450,11 @@ def _side(px, vx, L, code):
 
 
 @jit(parallel=True)
-def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate):
+def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, floor_wall=False):
     """Position += velocity dt, then the boundaries (``bs`` side code, ``bt`` top code):
     walls reflect (normal velocity -> 0), periodic sides wrap; fate 1 marks droplets that
-    left through an open top or side, 2 those that fell into the water, 0 the rest."""
+    left through an open top or side, 2 those that fell into the water, 0 the rest.  With
+    ``floor_wall`` (no water surface) the floor is a wall like the others: nothing falls out."""
     for p in prange(n):
         px, vxp, out_x = _side(x[p] + vx[p] * dt, vx[p], Lx, bs)
         py, vyp, out_y = _side(y[p] + vy[p] * dt, vy[p], Ly, bs)
@@ -461,6 +462,9 @@ def _advance(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate):
         vzp = vz[p]
         if pz > Lz and bt == 0:
             pz = max(2.0 * Lz - pz, 0.0)
+            vzp = 0.0
+        elif pz < 0.0 and floor_wall:
+            pz = min(-pz, Lz)
             vzp = 0.0
         x[p] = px
         y[p] = py
@@ -486,11 +490,12 @@ def _in_solid(solid, px, py, pz, inv_h):
 
 
 @jit(parallel=True)
-def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, h):
+def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, h, floor_wall=False):
     """:func:`_advance` around solid cells: the move is split into sub-moves of less than one cell
     per axis (so no wall is tunnelled through), each made axis by axis; an axis whose move would
     end in a solid cell is not moved and its velocity is zeroed (an inelastic stop at the wall).
-    A droplet that starts outside the solids therefore never ends inside one."""
+    A droplet that starts outside the solids therefore never ends inside one.  ``floor_wall`` as
+    in :func:`_advance`."""
     inv_h = 1.0 / h
     for p in prange(n):
         px, py, pz = x[p], y[p], z[p]
@@ -526,7 +531,10 @@ def _advance_solid(x, y, z, vx, vy, vz, n, dt, Lx, Ly, Lz, bs, bt, fate, solid, 
             if qz >= Lz and bt == 2:
                 f = 1
                 break
-            if qz < 0.0:
+            if qz < 0.0 and floor_wall:
+                qz = min(-qz, Lz)
+                qvz = 0.0
+            elif qz < 0.0:
                 f = 2
                 break
             if _in_solid(solid, px, py, qz, inv_h):
@@ -583,7 +591,9 @@ class DropletPhysics:
     condensed density), ``particle_mass`` the mass of a new droplet, ``seed`` the
     random seed of the spawn positions, ``surface_layers`` the number of bottom cell layers
     that hold the water surface's fixed values and so take no part in the phase change
-    (the stepper passes 1).  All work arrays are allocated here.
+    (the stepper passes 1, or 0 without a water surface), ``floor`` what droplets find at z = 0:
+    ``water`` (they fall in and leave, ``water_mass``) or ``wall`` (they reflect, as at the other
+    walls; the stepper's choice with ``scene.terms.emitter=false``).  All work arrays are allocated here.
     """
 
     def __init__(
@@ -600,8 +610,10 @@ class DropletPhysics:
         surface_layers: int = 0,
         saturation: str = "thesis",
         solids=None,
+        floor: str = "water",
     ):
         fin = math.isfinite
+        _check(floor in ("water", "wall"), "floor", f"the floor is water or wall, got {floor!r}")
         _check(fin(alpha) and alpha >= 0, "scene.alpha", f"condensation rate must be finite and >= 0, got {alpha!r}")
         _check(fin(S_a) and S_a >= 0, "scene.S_a", f"saturation scale must be finite and >= 0, got {S_a!r}")
         _check(fin(S_b) and S_b >= 0, "scene.S_b", f"saturation exponent must be finite and >= 0, got {S_b!r}")
@@ -628,6 +640,7 @@ class DropletPhysics:
         self.particle_mass = float(particle_mass)
         self.seed = int(seed)
         self.surface_layers = int(surface_layers)
+        self.floor_wall = floor == "wall"  # no water surface: droplets reaching z = 0 reflect, none removed
         # solid obstacles (steamlab.physics.solids): no phase change in them, droplets stopped at them
         self.has_solid = solids is not None
         self.solid = solids.cell if solids is not None else np.zeros((1, 1, 1), np.uint8)
@@ -793,7 +806,7 @@ class DropletPhysics:
 
     def move(self, dt: float) -> MotionStats:
         """Stage 6: position += velocity dt; remove droplets leaving through an open top or side
-        (``top_mass``, ``top_count``) or falling below z = 0 (``water_*``).
+        (``top_mass``, ``top_count``) or falling below z = 0 onto a water floor (``water_*``).
 
         Walls reflect the position back inside [0, L] and zero the normal velocity;
         periodic sides wrap it; solid obstacles stop it (:func:`_advance_solid`).
@@ -804,10 +817,26 @@ class DropletPhysics:
         bs, _by, bt = g.codes
         if self.has_solid:
             _advance_solid(
-                d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate, self.solid, g.h
+                d.x,
+                d.y,
+                d.z,
+                d.vx,
+                d.vy,
+                d.vz,
+                d.n,
+                float(dt),
+                Lx,
+                Ly,
+                Lz,
+                bs,
+                bt,
+                self.fate,
+                self.solid,
+                g.h,
+                self.floor_wall,
             )
         else:
-            _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate)
+            _advance(d.x, d.y, d.z, d.vx, d.vy, d.vz, d.n, float(dt), Lx, Ly, Lz, bs, bt, self.fate, self.floor_wall)
         n, top_mass, top_count, water_mass, water_count = _compact_leavers(
             d.x, d.y, d.z, d.vx, d.vy, d.vz, d.m, d.n, self.fate
         )
