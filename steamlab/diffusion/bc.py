@@ -24,7 +24,12 @@ grid's periodic faces).
 zero-flux unless a plate value is given); :meth:`Boundary.velocity` the viscous ones
 (a wall or the bottom: dirichlet 0, i.e. no-slip on the tangential components and zero
 normal velocity on the normal one; periodic sides wrap; open sides and an open top
-zero-gradient).
+zero-gradient).  A wall may instead be free-slip (``walls``, the scene's ``scene.walls``:
+``sides``, ``bottom``, ``top``, each ``no_slip`` or ``free_slip``): the component normal to
+it stays dirichlet 0, the tangential ones become neumann, i.e. on their cell-centred axis
+the ghost mirrors the interior (zero normal derivative, no shear stress) instead of
+anti-mirroring it (zero value on the wall).  So :meth:`Boundary.velocity` depends on the
+component (``loc``) once a wall is free-slip.
 
 Every plugin turns a (Boundary, loc, shape) into :class:`Rules` once and caches them;
 the kernel :func:`stencil` takes the rules' arrays, so nothing is allocated per step.
@@ -43,6 +48,10 @@ from steamlab.kernels.jit import jit
 
 NEUMANN, DIRICHLET, PERIODIC_BC = "neumann", "dirichlet", "periodic"
 KINDS = (NEUMANN, DIRICHLET, PERIODIC_BC)
+NO_SLIP, FREE_SLIP = "no_slip", "free_slip"
+WALL_CONDITIONS = (NO_SLIP, FREE_SLIP)  # scene.walls.{sides, bottom, top} (docs/model.md#boundaries)
+WALL_KEYS = ("sides", "bottom", "top")
+_WALL_KEY_OF_FACE = ("sides", "sides", "sides", "sides", "bottom", "top")
 FACES = ("x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi")
 LOCS = ("c", "u", "v", "w")
 _STAGGERED_AXIS = {"c": -1, "u": 2, "v": 1, "w": 0}  # array axis (z, y, x) = (0, 1, 2) normal to the faces
@@ -101,11 +110,25 @@ class Boundary:
         )
 
     @classmethod
-    def velocity(cls, grid) -> Boundary:
-        """Viscous conditions for u, v and w alike: walls and the bottom dirichlet 0 (no-slip tangentially,
-        zero normal velocity), periodic sides wrap, open sides and an open top zero-gradient."""
+    def velocity(cls, grid, loc: str | None = None, walls=None) -> Boundary:
+        """Viscous conditions of the component ``loc`` ('u', 'v', 'w'): walls and the bottom dirichlet 0
+        (no-slip tangentially, zero normal velocity), periodic sides wrap, open sides and an open top
+        zero-gradient.  ``walls`` (a mapping or an object with ``sides``, ``bottom``, ``top``, each
+        ``no_slip`` (default) or ``free_slip``) makes a wall free-slip: there the tangential components
+        are neumann (mirrored ghost) and the normal one stays dirichlet 0.  Without a free-slip wall the
+        conditions are the same for u, v and w, and ``loc`` may be left out."""
         sx, sy, st = cls._sides(grid, DIRICHLET)
-        return cls((sx, sx, sy, sy, DIRICHLET, st), (0.0,) * 6)
+        kinds = [sx, sx, sy, sy, DIRICHLET, st]
+        slip = wall_conditions(walls)
+        if any(c == FREE_SLIP for c in slip.values()):
+            if loc not in ("u", "v", "w"):
+                raise ValueError(f"Boundary.velocity: free-slip walls need loc 'u', 'v' or 'w', got {loc!r}")
+            normal = _FACE_OF_AXIS[_STAGGERED_AXIS[loc]]
+            wall = (grid.sides == "wall",) * 4 + (True, grid.top == "wall")
+            for n in range(6):
+                if wall[n] and slip[_WALL_KEY_OF_FACE[n]] == FREE_SLIP and n not in normal:
+                    kinds[n] = NEUMANN
+        return cls(tuple(kinds), (0.0,) * 6)
 
     @classmethod
     def default(cls, grid, loc: str) -> Boundary:
@@ -113,6 +136,26 @@ class Boundary:
         if loc not in LOCS:
             raise ValueError(f"diffusion: loc={loc!r} is not an array location; allowed: {', '.join(LOCS)}")
         return cls.scalar(grid) if loc == "c" else cls.velocity(grid)
+
+
+def wall_conditions(walls) -> dict:
+    """``walls`` (None, a mapping or an object with ``sides``, ``bottom``, ``top``) as a dict of the three,
+    each ``no_slip`` or ``free_slip`` (missing ones no_slip); ValueError naming a bad key or value."""
+    out = dict.fromkeys(WALL_KEYS, NO_SLIP)
+    if walls is None:
+        return out
+    get = walls.get if hasattr(walls, "get") else (lambda key, default=None: getattr(walls, key, default))
+    keys = set(walls.keys()) if hasattr(walls, "keys") else set(WALL_KEYS)
+    unknown = sorted(keys - set(WALL_KEYS))
+    if unknown:
+        raise ValueError(f"scene.walls has no key(s) {', '.join(unknown)}; allowed: {', '.join(WALL_KEYS)}")
+    for key in WALL_KEYS:
+        c = get(key, NO_SLIP)
+        c = NO_SLIP if c is None else str(c)
+        if c not in WALL_CONDITIONS:
+            raise ValueError(f"scene.walls.{key}={c!r} is not a wall condition; allowed: {', '.join(WALL_CONDITIONS)}")
+        out[key] = c
+    return out
 
 
 class Rules:

@@ -430,3 +430,102 @@ def test_viscosity_in_the_stepper_is_off_at_nu_0_and_damps_when_on(compose):
     assert energy[(0.2, False)] < 0.7 * energy[(0.0, False)]
     with pytest.raises(ConfigError, match="scene.nu"):
         build_run(compose(base + ["scene.nu=-0.1"]))
+
+
+# --- free-slip walls (scene.walls) ---------------------------------------------------------
+
+
+FREE = {"sides": "free_slip", "bottom": "free_slip", "top": "free_slip"}
+SCHEMES = {
+    "explicit": lambda g: Explicit(ExplicitParams(), grid=g),
+    "BE": lambda g: Implicit(ImplicitParams(tol=1e-14), grid=g),
+    "CN": lambda g: Implicit(ImplicitParams(theta=0.5, tol=1e-14), grid=g),
+}
+
+
+def test_free_slip_kinds_per_component_and_the_default_is_no_slip():
+    g = grid_of("wall", "wall")
+    assert Boundary.velocity(g, "u", FREE).kinds == ("dirichlet",) * 2 + ("neumann",) * 4
+    assert Boundary.velocity(g, "v", FREE).kinds == ("neumann",) * 2 + ("dirichlet",) * 2 + ("neumann",) * 2
+    assert Boundary.velocity(g, "w", FREE).kinds == ("neumann",) * 4 + ("dirichlet",) * 2
+    only_floor = {"bottom": "free_slip"}
+    assert Boundary.velocity(g, "u", only_floor).kinds == ("dirichlet",) * 4 + ("neumann", "dirichlet")
+    for loc in "uvw":  # no_slip everywhere (the default) is today's viscous condition, for every component
+        assert Boundary.velocity(g, loc, {"sides": "no_slip", "bottom": "no_slip", "top": "no_slip"}) == (
+            Boundary.velocity(g)
+        )
+        assert Boundary.velocity(g, loc, None) == Boundary.default(g, loc)
+    # periodic sides and an open top have no wall to slip on: free_slip there changes nothing
+    g = grid_of("periodic", "open")
+    assert Boundary.velocity(g, "u", FREE).kinds == ("periodic",) * 4 + ("neumann", "neumann")
+    assert Boundary.velocity(g, "w", FREE) == Boundary.velocity(g)
+    with pytest.raises(ValueError, match="scene.walls.top='slippery'"):
+        Boundary.velocity(g, "u", {"top": "slippery"})
+    with pytest.raises(ValueError, match="no key"):
+        Boundary.velocity(g, "u", {"roof": "free_slip"})
+    with pytest.raises(ValueError, match="loc"):
+        Boundary.velocity(g, None, FREE)
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_a_free_slip_channel_keeps_a_uniform_tangential_flow_exactly(scheme):
+    g = MacGrid(6, 5, 9, h=0.5, sides="periodic", top="wall")
+    d = SCHEMES[scheme](g)
+    walls = {"bottom": "free_slip", "top": "free_slip"}
+    for loc, U in (("u", 1.3), ("v", -0.7)):
+        q = np.full(g.zeros(loc).shape, U)
+        free = run(d, g, q, 0.4, 0.5, 10, bc=Boundary.velocity(g, loc, walls), loc=loc)
+        assert np.array_equal(free, q), (scheme, loc)
+        rigid = run(d, g, q, 0.4, 0.5, 10, loc=loc)  # no-slip plates drag it
+        assert np.abs(rigid - q).max() > 0.1 * abs(U)
+
+
+def box_mode(g, loc):
+    """The shear mode of component ``loc`` in a closed box with free-slip walls: sin along its own axis,
+    cos(pi x / L) along the two tangential ones (zero normal derivative on every wall)."""
+    (Lx, Ly, Lz) = g.extent
+    xs = g.faces("x") if loc == "u" else g.centres("x")
+    ys = g.faces("y") if loc == "v" else g.centres("y")
+    zs = g.faces("z") if loc == "w" else g.centres("z")
+    fx = np.sin(np.pi * xs / Lx) if loc == "u" else np.cos(np.pi * xs / Lx)
+    fy = np.sin(np.pi * ys / Ly) if loc == "v" else np.cos(np.pi * ys / Ly)
+    fz = np.sin(np.pi * zs / Lz) if loc == "w" else np.cos(np.pi * zs / Lz)
+    return fz[:, None, None] * fy[None, :, None] * fx[None, None, :]
+
+
+@pytest.mark.parametrize("loc", ["u", "v", "w"])
+def test_a_shear_mode_between_free_slip_walls_decays_at_the_analytic_rate(loc):
+    """The mode of :func:`box_mode` is an eigenvector of the viscous operator with free-slip walls:
+    discrete eigenvalue sum_a (4 / h^2) sin^2(pi h / 2 L_a), which tends to nu pi^2 sum_a 1 / L_a^2 at
+    second order.  With the default no-slip walls it is not a mode at all."""
+    nu, T = 0.5, 0.4
+    errs = []
+    for n in (8, 16, 32):
+        h = 1.0 / n
+        g = MacGrid(n, n + n // 2, 2 * n, h=h, sides="wall", top="wall")  # L = 1, 1.5, 2
+        q0 = box_mode(g, loc)
+        lam = sum(4.0 / h**2 * math.sin(math.pi * h / (2 * L)) ** 2 for L in g.extent)
+        exact = nu * math.pi**2 * sum(1.0 / L**2 for L in g.extent)
+        steps = 4
+        dt = T / steps
+        q = run(SCHEMES["CN"](g), g, q0, nu, dt, steps, bc=Boundary.velocity(g, loc, FREE), loc=loc)
+        # Crank-Nicolson's amplification of that eigenvalue, to the solver's tolerance
+        amp = ((1.0 - 0.5 * nu * dt * lam) / (1.0 + 0.5 * nu * dt * lam)) ** steps
+        np.testing.assert_allclose(q, amp * q0, rtol=0, atol=1e-11)
+        # the rate the field decayed at, with Crank-Nicolson's own time error taken out: the
+        # per-step factor a = (1 - x/2) / (1 + x/2) gives x = nu lam dt = 2 (1 - a) / (1 + a)
+        a = (np.abs(q).max() / np.abs(q0).max()) ** (1.0 / steps)
+        rate = 2.0 * (1.0 - a) / (1.0 + a) / dt
+        errs.append(abs(rate / exact - 1.0))
+        if n == 8:  # explicit too: forward Euler's factor (1 - nu dt lam) per sub-step
+            ex = Explicit(ExplicitParams(), grid=g)
+            dte = 0.8 * h * h / (6 * nu)
+            qe = run(ex, g, q0, nu, dte, 5, bc=Boundary.velocity(g, loc, FREE), loc=loc)
+            np.testing.assert_allclose(qe, (1.0 - nu * dte * lam) ** 5 * q0, rtol=0, atol=1e-13)
+            rigid = run(ex, g, q0, nu, dte, 5, loc=loc)  # no-slip walls: the shape changes
+            shape = rigid / np.abs(rigid).max() - q0 / np.abs(q0).max()
+            assert np.abs(shape).max() > 0.05
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    # measured relative errors -9.5e-3, -2.4e-3, -6.0e-4 (order 2.00) for u, v and w alike: the
+    # stencil's 1 - (sin x / x)^2
+    assert errs[-1] < 1e-3 and np.all((orders > 1.9) & (orders < 2.1)), (errs, orders)
