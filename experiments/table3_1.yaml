@@ -9,9 +9,9 @@
 #             outer edges without noise).
 # Metrics:    circulation_index, plume_asymmetry, steam_mass, steam_radius (diagnostics.nc),
 #             averaged over step windows per run; the claims and windows are in
-#             steamlab/studies.py (CLAIMS["table3_1"]).
+#             steamlab/studies/claims.py (CLAIMS["table3_1"]).
 # Pass rule:  a claim passes when it holds for the mean over the seeds and in at least 80% of
-#             the seeds (comparisons of two scenes pair runs by seed).
+#             the seeds (comparisons of two scenes pair runs by seed), under each rho reading.
 #
 # Run:     steamlab -m +experiment=table3_1 hydra/launcher=joblib
 # Collect: steamlab-collect multirun/table3_1/<date>   (writes summary.csv, sweep.nc, report.md)
@@ -22,6 +22,10 @@ defaults:
   # for this study were measured; steamlab's defaults are muscl and fft
   - override /advection: semi_lagrangian
   - override /pressure: iccg
+scene:
+  # droplet parcels of 0.25 (the scenes' 0.05 gives 5x as many): fig3_1 then keeps 4,300-5,400 live
+  # droplets over steps 300-600 (seed 0), inside the thesis's 3,000-6,000 at 32^3 (docs/studies.md#table-3-1)
+  particle_mass: 0.25
 run:
   steps: 600
   progress: false
@@ -34,3 +38,6 @@ hydra:
     params:
       scene: fig3_1,fig3_2,fig3_3,fig3_3_lowvapour,fig3_4
       seed: 0,1,2,3,4
+      # decision 2 against the thesis's own projection (docs/model.md#density); the report says
+      # claim by claim which reading reproduces it
+      scene.rho_reading: forces,projection
