@@ -95,6 +95,47 @@ class BreezeConfig:
 
 
 @dataclass
+class FieldShapeConfig:
+    """An initial field (``scene.initial.T``, ``.qv``, ``.velocity``; steamlab/physics/initial.py): a named
+    analytic shape over the room's value (T_a, qv_ambient; the velocity over rest), or a NetCDF field."""
+
+    shape: str = "none"  # none | blob | zalesak (scalars) | taylor_green | rotation | uniform (velocity) | netcdf
+    centre: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.5])  # (x, y, z), fractions of the extent
+    radius: float = 0.1  # blob (tophat radius, gaussian std; x extent), zalesak disk, rotation core (the plane's min)
+    amplitude: float = 0.0  # blob, zalesak: the value over the background; taylor_green: the peak speed (h / time)
+    profile: str = "gaussian"  # blob: gaussian | tophat
+    plane: str = "xz"  # zalesak, taylor_green, rotation: the 2-D pattern's plane (xz | xy | yz), extruded across it
+    modes: List[int] = field(default_factory=lambda: [1, 1])  # taylor_green: half-wavelengths across the box
+    slot: List[float] = field(default_factory=lambda: [0.05, 0.25])  # zalesak: slot width, length (as radius)
+    omega: float = 0.0  # rotation: angular speed (rad / time), counter-clockwise in the plane
+    velocity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # uniform: [U, V, W] (h / time)
+    path: Optional[str] = None  # netcdf: the file (e.g. a run's fields.nc)
+    variable: Optional[str] = None  # netcdf: the scalar's variable (temperature, vapor); the velocity reads u, v, w
+    time_index: int = -1  # netcdf: the record along time, if the variable has one (-1: the last)
+
+
+@dataclass
+class InitialConfig:
+    """The state at t = 0 (docs/scenes.md#validation); every shape ``none``: the room at rest."""
+
+    T: FieldShapeConfig = field(default_factory=FieldShapeConfig)
+    qv: FieldShapeConfig = field(default_factory=FieldShapeConfig)
+    velocity: FieldShapeConfig = field(default_factory=FieldShapeConfig)
+
+
+@dataclass
+class DropletConfig:
+    """Droplets at t = 0 (``scene.droplets``): a block of count droplets spread evenly over size about
+    position (fractions of the extent); the default count [1, 1, 1] is one droplet at position."""
+
+    position: List[float] = field(default_factory=lambda: [0.5, 0.5, 0.5])
+    velocity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # h / time
+    mass: float = 0.01  # each droplet's water mass (density x h^3)
+    count: List[int] = field(default_factory=lambda: [1, 1, 1])
+    size: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
 class SceneConfig:
     name: str = MISSING
     description: str = ""
@@ -134,6 +175,10 @@ class SceneConfig:
     solids: List[ShapeConfig] = field(default_factory=list)
     water: ShapeConfig = field(default_factory=lambda: ShapeConfig(shape="floor"))  # floor: all of it
     terms: TermsConfig = field(default_factory=TermsConfig)
+    # validation scenes (docs/scenes.md#validation): the state at t = 0, droplets, a prescribed velocity
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    droplets: List[DropletConfig] = field(default_factory=list)
+    kinematic: bool = False  # true: the velocity is scene.initial.velocity, held (no forces, advection, projection)
 
 
 CASE_OUTCOMES = ("bounded", "refused")
@@ -224,6 +269,7 @@ def validate(cfg) -> None:
         (s.breeze, BreezeConfig, "scene.breeze"),
     ):
         _known_keys(section, schema, key)
+    _validate_initial(s)
     _need(len(g.shape) == 3, "grid.shape", list(g.shape), "give three cell counts [nx, ny, nz]")
     for ax, n in zip("xyz", g.shape):
         _need(n >= 1, "grid.shape", list(g.shape), f"n{ax} must be >= 1")
@@ -317,3 +363,69 @@ def validate(cfg) -> None:
         )
     else:
         _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")
+
+SCALAR_SHAPES = ("none", "blob", "zalesak", "netcdf")
+VELOCITY_SHAPES = ("none", "taylor_green", "rotation", "uniform", "netcdf")
+PLANES = ("xz", "xy", "yz")
+
+
+def _validate_initial(s) -> None:
+    """scene.initial, scene.droplets and scene.kinematic (the checks that need no grid; the grid's are in
+    steamlab/physics/initial.py, also before any work)."""
+    init, drops = s.get("initial"), s.get("droplets")
+    if init is not None:
+        _known_keys(init, InitialConfig, "scene.initial")
+        for name, shapes in (("T", SCALAR_SHAPES), ("qv", SCALAR_SHAPES), ("velocity", VELOCITY_SHAPES)):
+            f, key = init[name], f"scene.initial.{name}"
+            _known_keys(f, FieldShapeConfig, key)
+            _need(f.shape in shapes, f"{key}.shape", f.shape, "one of " + ", ".join(shapes))
+            if f.shape == "none":
+                continue
+            _need(
+                len(f.centre) == 3 and all(0.0 <= c <= 1.0 for c in f.centre),
+                f"{key}.centre",
+                list(f.centre),
+                "[x, y, z], fractions of the extent in [0, 1]",
+            )
+            _need(f.radius > 0 and math.isfinite(f.radius), f"{key}.radius", f.radius, "a fraction of the extent > 0")
+            _need(math.isfinite(f.amplitude), f"{key}.amplitude", f.amplitude, "a finite value")
+            _need(f.profile in ("gaussian", "tophat"), f"{key}.profile", f.profile, "gaussian or tophat")
+            _need(f.plane in PLANES, f"{key}.plane", f.plane, "one of " + ", ".join(PLANES))
+            modes_ok = len(f.modes) == 2 and all(m >= 1 for m in f.modes)
+            _need(modes_ok, f"{key}.modes", list(f.modes), "two integers >= 1")
+            _need(
+                f.shape != "zalesak" or len(f.slot) == 2 and all(0 < c < 2 * f.radius for c in f.slot),
+                f"{key}.slot",
+                list(f.slot),
+                "[width, length], each > 0 and below the disk's diameter 2 x radius",
+            )
+            _need(math.isfinite(f.omega), f"{key}.omega", f.omega, "a finite angular speed (rad / time)")
+            _need(
+                len(f.velocity) == 3 and all(math.isfinite(c) for c in f.velocity),
+                f"{key}.velocity",
+                list(f.velocity),
+                "a finite 3-vector [U, V, W]",
+            )
+            if f.shape == "netcdf":
+                _need(bool(f.path), f"{key}.path", f.path, "the NetCDF file to read (e.g. a run's fields.nc)")
+                if name != "velocity":
+                    _need(bool(f.variable), f"{key}.variable", f.variable, "the variable to read (e.g. temperature)")
+        if s.get("kinematic"):
+            _need(
+                init.velocity.shape != "none",
+                "scene.kinematic",
+                True,
+                "a prescribed velocity: set scene.initial.velocity.shape (taylor_green, rotation, uniform or netcdf)",
+            )
+    elif s.get("kinematic"):
+        _need(False, "scene.kinematic", True, "a prescribed velocity: set scene.initial.velocity")
+    for n, d in enumerate(drops or []):
+        key = f"scene.droplets[{n}]"
+        _known_keys(d, DropletConfig, key)
+        _need(bool(s.terms.particles), key, dict(d), "droplets need scene.terms.particles=true")
+        _need(d.mass > 0 and math.isfinite(d.mass), f"{key}.mass", d.mass, "a droplet mass > 0")
+        for k in ("position", "velocity", "size"):
+            v = list(d[k])
+            _need(len(v) == 3 and all(math.isfinite(c) for c in v), f"{key}.{k}", v, "a finite 3-vector")
+        _need(len(d.count) == 3 and all(c >= 1 for c in d.count), f"{key}.count", list(d.count), "three counts >= 1")
+        _need(all(0 <= c <= 1 for c in d.size), f"{key}.size", list(d.size), "fractions of the extent in [0, 1]")

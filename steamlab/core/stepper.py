@@ -27,6 +27,8 @@ from steamlab.kernels import reductions as dg
 from steamlab.kernels.jit import jit
 from steamlab.physics.emitter import Emitter
 from steamlab.physics.forces import Breeze, Buoyancy, ExternalForce, VorticityConfinement
+from steamlab.physics.initial import InitialState
+from steamlab.physics.kinematic import HeldAdvection, HeldVelocity
 from steamlab.physics.solids import max_closed_face_speed
 
 # the stages of a step, in order (docs/model.md#step-order); timings, plots and the bench read this
@@ -92,6 +94,13 @@ class Stepper:
         self.nu = float(scene.nu) if terms.viscosity else 0.0  # docs/model.md#viscosity: off unless nu > 0
         water = None if solids is None else solids.water  # a footprint may come without any solid cell
         self.solids = solids = solids if solids is not None and solids.count else None
+        # scene.initial and scene.droplets, sampled now so that a bad shape or file fails before any work
+        self.initial = InitialState(scene, grid, state.droplets.capacity, self.solids)
+        self.kinematic = bool(scene.get("kinematic", False))
+        if self.kinematic:  # the velocity prescribed and held: no forces, viscosity, self-advection or projection
+            self.forces, self.nu = [], 0.0
+            self.advection = HeldAdvection(advection, *self.initial.velocity)
+            self.pressure = HeldVelocity()
         if solids is not None and self.nu > 0.0:
             raise ValueError(
                 f"scene.nu={self.nu:g} with scene.solids is not supported: viscosity has no no-slip "
@@ -159,17 +168,20 @@ class Stepper:
                 raise ValueError(f"{exc} [diffusion of {what}]") from None
 
     def initialise(self) -> float:
-        """Room air at T_a with qv_ambient, at rest, no droplets; the surface layer set. Returns W0, the
-        water of the whole column (the surface layer included) at the start."""
+        """Room air at T_a with qv_ambient, at rest, no droplets, unless scene.initial and scene.droplets say
+        otherwise; then the surface layer set. Returns W0, the water of the whole column (the surface layer
+        and the droplets included) at the start."""
         s = self.state
         s.T.fill(self.scene.T_a)
         s.qv.fill(self.scene.qv_ambient)
         for a in (s.u, s.v, s.w, s.p, s.steam):
             a.fill(0.0)
         s.droplets.n = 0
+        if not self.initial.empty:  # scene.initial, scene.droplets (docs/scenes.md#validation)
+            self.initial.apply(s)
         if self.emitter is not None:
             self.emitter.apply(s, 0.0)
-        return dg.field_sum(s.qv) * self.grid.cell_volume
+        return dg.field_sum(s.qv) * self.grid.cell_volume + s.droplets.total_mass()
 
     def step(self, dt: float) -> StepReport:
         s, g, rep = self.state, self.grid, StepReport()
