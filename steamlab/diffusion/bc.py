@@ -137,8 +137,12 @@ class Boundary:
         values, or None when neither plate holds ``field`` (then the default applies)."""
         if plates is None:
             return None
-        lo, hi = (getattr(plates, face, None) for face in ("bottom", "top"))
-        lo, hi = (None if p is None else getattr(p, field, None) for p in (lo, hi))
+
+        def get(obj, key):
+            return obj.get(key) if hasattr(obj, "get") else getattr(obj, key, None)
+
+        lo, hi = (get(plates, face) for face in ("bottom", "top"))
+        lo, hi = (None if p is None else get(p, field) for p in (lo, hi))
         if lo is None and hi is None:
             return None
         return cls.scalar(grid, bottom=None if lo is None else float(lo), top=None if hi is None else float(hi))
