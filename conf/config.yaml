@@ -36,6 +36,7 @@ output:
   fields_every: 50
   frames_every: 10
   checkpoint_every: 0   # steps between checkpoints (0: none)
+  fields_precision: run # fields.nc in run.precision (run) or float32 (docs/outputs.md#fields)
 
 seed: 0
 

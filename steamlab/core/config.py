@@ -70,6 +70,36 @@ class TermsConfig:
     emitter: bool = True  # the water surface: the bottom layer reset to T_bottom, qv_bottom each step
 
 
+WALL_CONDITIONS = ("no_slip", "free_slip")  # scene.walls (steamlab/diffusion/bc.py)
+
+
+@dataclass
+class WallsConfig:
+    """The viscous condition of each wall (docs/model.md#boundaries): no_slip (the default) or free_slip
+    (zero normal velocity, no shear stress).  It acts through the viscosity, so only where scene.nu > 0."""
+
+    sides: str = "no_slip"  # the side walls (grid.sides=wall)
+    bottom: str = "no_slip"  # the floor (always a wall)
+    top: str = "no_slip"  # the lid (grid.top=wall)
+
+
+@dataclass
+class PlateConfig:
+    """Values a plate holds on its face (null: none held) by a Dirichlet condition of the diffusion plugin."""
+
+    T: Optional[float] = None  # temperature, through the heat diffusion (scene.D_t)
+    qv: Optional[float] = None  # vapour density, through the vapour diffusion (scene.D_0 T)
+
+
+@dataclass
+class PlatesConfig:
+    """Fixed-temperature / fixed-vapour plates (docs/model.md#boundaries): the bottom one replaces the
+    water surface (scene.terms.emitter=false), the top one needs grid.top=wall."""
+
+    bottom: PlateConfig = field(default_factory=PlateConfig)
+    top: PlateConfig = field(default_factory=PlateConfig)
+
+
 @dataclass
 class ShapeConfig:
     """A solid (``scene.solids``) or the water's footprint (``scene.water``), in fractions of the
@@ -163,6 +193,8 @@ class SceneConfig:
     D_t: float = 0.0
     epsilon: float = 0.0
     nu: float = 0.0  # kinematic viscosity (h^2/time); 0: inviscid, as in the thesis (docs/model.md#viscosity)
+    walls: WallsConfig = field(default_factory=WallsConfig)  # no_slip | free_slip per wall (with nu > 0)
+    plates: PlatesConfig = field(default_factory=PlatesConfig)  # Dirichlet T / qv on the bottom and top faces
     particle_mass: float = 0.01
     max_particles: int = 500_000
     gravity: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -321,6 +353,7 @@ def validate(cfg) -> None:
         "qv_bottom + qv_bottom_noise * n must stay >= 0 for n in [0, 1]",
     )
     _need(s.nu >= 0 and math.isfinite(s.nu), "scene.nu", s.nu, "a finite kinematic viscosity >= 0 (0: off)")
+    _walls_and_plates(cfg)
     _need(s.particle_mass > 0, "scene.particle_mass", s.particle_mass, "a droplet mass > 0")
     _need(
         s.extinction >= 0 and math.isfinite(s.extinction),
@@ -363,7 +396,6 @@ def validate(cfg) -> None:
         )
     else:
         _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")
-
 
 SCALAR_SHAPES = ("none", "blob", "zalesak", "netcdf")
 VELOCITY_SHAPES = ("none", "taylor_green", "rotation", "uniform", "netcdf")
@@ -430,3 +462,87 @@ def _validate_initial(s) -> None:
             _need(len(v) == 3 and all(math.isfinite(c) for c in v), f"{key}.{k}", v, "a finite 3-vector")
         _need(len(d.count) == 3 and all(c >= 1 for c in d.count), f"{key}.count", list(d.count), "three counts >= 1")
         _need(all(0 <= c <= 1 for c in d.size), f"{key}.size", list(d.size), "fractions of the extent in [0, 1]")
+
+
+def _walls_and_plates(cfg) -> None:
+    """scene.walls and scene.plates against the grid, the terms and the diffusion plugin."""
+    g, s = cfg.grid, cfg.scene
+    walls, plates = s.get("walls"), s.get("plates")
+    if walls is not None:
+        _known_keys(walls, WallsConfig, "scene.walls")
+        for key in ("sides", "bottom", "top"):
+            c = walls[key]
+            _need(c in WALL_CONDITIONS, f"scene.walls.{key}", c, "one of " + ", ".join(WALL_CONDITIONS))
+        _need(
+            walls.sides == "no_slip" or g.sides == "wall",
+            "scene.walls.sides",
+            walls.sides,
+            f"free_slip needs side walls (grid.sides=wall), but grid.sides={g.sides} has none",
+        )
+        _need(
+            walls.top == "no_slip" or g.top == "wall",
+            "scene.walls.top",
+            walls.top,
+            "free_slip needs a lid (grid.top=wall), but grid.top=open has none",
+        )
+    if plates is None:
+        return
+    _known_keys(plates, PlatesConfig, "scene.plates")
+    held = []
+    for face in ("bottom", "top"):
+        _known_keys(plates[face], PlateConfig, f"scene.plates.{face}")
+        for q in ("T", "qv"):
+            v = plates[face][q]
+            if v is None:
+                continue
+            key = f"scene.plates.{face}.{q}"
+            held.append((key, v))
+            _need(math.isfinite(v), key, v, "a finite value, or null (no plate)")
+            if q == "qv":
+                _need(v >= 0, key, v, "a vapour density >= 0")
+                _need(
+                    s.D_0 > 0 and s.terms.diffuse_vapor,
+                    key,
+                    v,
+                    "a vapour plate acts through the vapour diffusion: it needs scene.D_0 > 0 and "
+                    "scene.terms.diffuse_vapor=true",
+                )
+            else:
+                _need(
+                    s.D_t > 0 and s.terms.diffuse_temperature,
+                    key,
+                    v,
+                    "a temperature plate acts through the heat diffusion: it needs scene.D_t > 0 and "
+                    "scene.terms.diffuse_temperature=true",
+                )
+                if s.saturation == "thesis":
+                    _need(v + s.S_s > 0, key, v, "T + S_s must stay > 0 for the saturation formula (2.9)")
+            if face == "top":
+                _need(
+                    g.top == "wall",
+                    key,
+                    v,
+                    "a top plate needs a lid: set grid.top=wall (an open top lets the air out and holds no value)",
+                )
+            else:
+                _need(
+                    not s.terms.emitter,
+                    key,
+                    v,
+                    "a bottom plate replaces the water surface: set scene.terms.emitter=false",
+                )
+    if held:
+        key, v = held[0]
+        _need(
+            cfg.diffusion.name != "none",
+            key,
+            v,
+            "a plate is held by the diffusion plugin, and diffusion=none diffuses nothing; use diffusion=explicit "
+            "or implicit",
+        )
+        _need(
+            not s.solids,
+            key,
+            v,
+            "plates with scene.solids are not supported (the masked diffusion has zero-flux walls only)",
+        )

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from steamlab.core.grid import MacGrid
 from steamlab.core.protocols import SolveStats, capabilities
 from steamlab.core.state import State
+from steamlab.diffusion.bc import Boundary
 from steamlab.kernels import reductions as dg
 from steamlab.kernels.jit import jit
 from steamlab.physics.emitter import Emitter
@@ -92,6 +93,11 @@ class Stepper:
         self.diffuse_T = bool(terms.diffuse_temperature and scene.D_t > 0.0)
         self.diffuse_v = bool(terms.diffuse_vapor and scene.D_0 > 0.0)
         self.nu = float(scene.nu) if terms.viscosity else 0.0  # docs/model.md#viscosity: off unless nu > 0
+        # docs/model.md#boundaries: each wall no-slip or free-slip (scene.walls) for the viscosity, and
+        # plates holding T / qv on the bottom and top faces (scene.plates) for the scalars' diffusion
+        self.velocity_bc = {c: Boundary.velocity(grid, c, scene.get("walls")) for c in "uvw"}
+        self.T_bc = Boundary.plates(grid, scene.get("plates"), "T")
+        self.qv_bc = Boundary.plates(grid, scene.get("plates"), "qv")
         water = None if solids is None else solids.water  # a footprint may come without any solid cell
         self.solids = solids = solids if solids is not None and solids.count else None
         # scene.initial and scene.droplets, sampled now so that a bad shape or file fails before any work
@@ -204,7 +210,9 @@ class Stepper:
         s.swap_velocity()
         if self.nu > 0.0:  # viscosity by the run's diffusion plugin: no-slip walls, periodic wrap, open zero-gradient
             for c in "uvw":
-                st = self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), loc=c)
+                st = self.diffusion.diffuse(
+                    g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), bc=self.velocity_bc[c], loc=c
+                )
                 rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
             s.swap_velocity()
         rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p, **self.projection_kw)
@@ -227,15 +235,20 @@ class Stepper:
             rep.vapor_out = (before - dg.field_sum(s.qv)) * g.cell_volume
         if self.diffuse_v:  # D_v = D_0 T from the advected temperature, before T diffuses
             _scaled(self.D_coeff, s.T, self.scene.D_0)
-            st = self.diffusion.diffuse(g, s.qv, self.D_coeff, dt, s.qv_b)
+            plate_before = dg.field_sum(s.qv) if self.qv_bc is not None else 0.0
+            st = self.diffusion.diffuse(g, s.qv, self.D_coeff, dt, s.qv_b, bc=self.qv_bc)
             s.swap_scalar("qv")
+            if self.qv_bc is not None:  # what the vapour plates gave (or took) counts as emitted water
+                plate_water = (dg.field_sum(s.qv) - plate_before) * g.cell_volume
             rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
         if self.diffuse_T:
-            st = self.diffusion.diffuse(g, s.T, self.scene.D_t, dt, s.T_b)
+            st = self.diffusion.diffuse(g, s.T, self.scene.D_t, dt, s.T_b, bc=self.T_bc)
             s.swap_scalar("T")
             rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
         if self.emitter is not None:
             rep.emitted = self.emitter.apply(s, s.time + dt)
+        if self.qv_bc is not None and self.diffuse_v:
+            rep.emitted += plate_water
         t4 = time.perf_counter()
         sec["scalars"] = t4 - t3
 

@@ -131,6 +131,23 @@ class Boundary:
         return cls(tuple(kinds), (0.0,) * 6)
 
     @classmethod
+    def plates(cls, grid, plates, field: str) -> Boundary | None:
+        """The conditions of scalar ``field`` ('T' or 'qv') under ``plates`` (the scene's ``scene.plates``:
+        ``bottom`` and ``top``, each with optional ``T`` and ``qv``): :meth:`scalar` with the plates'
+        values, or None when neither plate holds ``field`` (then the default applies)."""
+        if plates is None:
+            return None
+
+        def get(obj, key):
+            return obj.get(key) if hasattr(obj, "get") else getattr(obj, key, None)
+
+        lo, hi = (get(plates, face) for face in ("bottom", "top"))
+        lo, hi = (None if p is None else get(p, field) for p in (lo, hi))
+        if lo is None and hi is None:
+            return None
+        return cls.scalar(grid, bottom=None if lo is None else float(lo), top=None if hi is None else float(hi))
+
+    @classmethod
     def default(cls, grid, loc: str) -> Boundary:
         """What ``diffuse(..., bc=None, loc=loc)`` uses: :meth:`scalar` for 'c', :meth:`velocity` for u, v, w."""
         if loc not in LOCS:

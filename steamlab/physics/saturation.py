@@ -99,3 +99,40 @@ def mixing_line_supersaturation(T_surface, qv_surface, T_ambient, qv_ambient, S_
     excess = q - saturation_density_np(T, S_a, S_b, S_s, law)
     i = int(np.argmax(excess))
     return float(excess[i]), float(lam[i])
+
+
+def mixing_line_onset(T_surface, qv_surface, rh_ambient, S_a=0.0, S_b=0.0, S_s=0.0, law=1, n=4001, dT_max=None):
+    """The smallest T_surface - T_ambient at which mixing makes steam (Saunders 1964, "Sea smoke
+    and steam fog"): the room air at T_ambient holds ``rh_ambient`` q_s(T_ambient), and the
+    straight mixing line from the surface state (T_surface, qv_surface) to it first reaches a
+    positive :func:`mixing_line_supersaturation`.
+
+    A colder room (a larger difference) lowers the line's end and the curve's end alike; for a
+    saturated surface and rh_ambient < 1 the line is supersaturated once its slope
+    (qv_surface - rh q_s(T_a)) / (T_surface - T_a) falls below q_s'(T_surface), so the set of
+    differences that make steam is an interval [onset, ...) and bisection finds its start to
+    1e-6 of ``dT_max``.  ``dT_max`` (default: T_surface - 200 K for ``law=1``, T_surface + S_s
+    for the thesis's law) bounds the search; ValueError when no difference up to it makes steam.
+    """
+    T_surface, qv_surface, rh = float(T_surface), float(qv_surface), float(rh_ambient)
+    if not 0.0 <= rh <= 1.0:
+        raise ValueError(f"mixing_line_onset: rh_ambient must be in [0, 1], got {rh_ambient!r}")
+    if dT_max is None:
+        dT_max = T_surface - 200.0 if law == 1 else T_surface + S_s - 1e-9
+    tol = max(1e-12, 1e-12 * qv_surface)  # a saturated surface has excess 0 at lam = 0 exactly
+
+    def steams(dT):
+        Ta = T_surface - dT
+        qa = rh * float(saturation_density_np(Ta, S_a, S_b, S_s, law))
+        return mixing_line_supersaturation(T_surface, qv_surface, Ta, qa, S_a, S_b, S_s, n=n, law=law)[0] > tol
+
+    lo, hi = 0.0, float(dT_max)
+    if not steams(hi):
+        raise ValueError(
+            f"mixing_line_onset: no room up to {hi:g} below T_surface={T_surface:g} makes steam "
+            f"(qv_surface={qv_surface:g}, rh_ambient={rh:g})"
+        )
+    while hi - lo > 1e-6 * float(dT_max):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if steams(mid) else (mid, hi)
+    return 0.5 * (lo + hi)

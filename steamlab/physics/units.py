@@ -15,12 +15,18 @@ scene file can write, for example, ``C_D: ${steamlab.stokes_rate:5e-6}``:
   steamlab.physics.saturation).
 - ``steamlab.humid(T, rh)``: the vapour density of air at T kelvin and relative humidity rh.
 - ``steamlab.latent_heat()``: Q, the warming (K) per kg/m^3 condensed, L_v / (rho_a c_p).
+- ``steamlab.fog_room(T_w, rh, offset)``: the room temperature (K) ``offset`` kelvin colder than
+  the warmest room at relative humidity rh in which saturated air over water at T_w makes steam by
+  mixing (steamlab.physics.saturation.mixing_line_onset); the steam-fog study places its rooms
+  with it (experiments/steam_fog.yaml).
 - ``steamlab.mie_extinction(r)``: the extinction cross-section per unit mass (m^2/kg) of
   droplets of radius r: 3 Q_ext / (4 r rho_w), with Q_ext = 2 (r much larger than the
   wavelength of light: the extinction paradox).
 """
 
 from __future__ import annotations
+
+import functools
 
 G = 9.81  # gravity, m/s^2
 MU_AIR = 1.81e-5  # dynamic viscosity of air at 20 C, Pa s
@@ -65,6 +71,17 @@ def humid(T: float, rh: float) -> float:
     return float(rh) * saturation(T)
 
 
+@functools.lru_cache(maxsize=256)  # a resolver runs at every access of the key; the bisection once
+def fog_room(T_w: float, rh: float, offset: float) -> float:
+    """T_w - (onset + offset): a room ``offset`` K colder than the mixing-line onset of steam over
+    saturated air at T_w kelvin, for room air at relative humidity rh (Buck's law)."""
+    from steamlab.physics.saturation import mixing_line_onset
+
+    if not 0.0 <= float(rh) < 1.0:
+        raise ValueError(f"steamlab.fog_room: the room's relative humidity must be in [0, 1), got {rh!r}")
+    return float(T_w) - (mixing_line_onset(float(T_w), saturation(T_w), float(rh), law=1) + float(offset))
+
+
 def latent_heat() -> float:
     """Q = L_v / (rho_a c_p): the warming of air (K) per kg/m^3 of vapour condensed."""
     return L_V / (RHO_AIR * CP_AIR)
@@ -85,6 +102,7 @@ RESOLVERS = {
     "steamlab.saturation": saturation,
     "steamlab.humid": humid,
     "steamlab.latent_heat": latent_heat,
+    "steamlab.fog_room": fog_room,
 }
 
 

@@ -13,8 +13,9 @@ of the cell-centred fields, fog volumes with background 0:
 
 Index (i, j, k) is cell (x, y, z) = (i, j, k): z is up, as in Blender.  The voxel size is the
 cell size h and the translation the first cell centre, so world coordinates are the run's
-coordinates (grid units, or metres in a physical scene).  Values are the float32 values of
-``fields.nc``, unchanged.  Voxels equal to 0 are inactive (sparse); every other voxel is active.
+coordinates (grid units, or metres in a physical scene).  Values are those of ``fields.nc`` as
+float32 (rounded from a float64 file, unchanged from a float32 one).  Voxels equal to 0 are
+inactive (sparse); every other voxel is active.
 
 The files are written by ``xuvdb`` (a pure-numpy OpenVDB stream writer; the ``vdb`` extra),
 each to a temporary name and then renamed.  xuvdb starts the quadrants kernel runtime.  Where

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -529,3 +530,107 @@ def test_a_shear_mode_between_free_slip_walls_decays_at_the_analytic_rate(loc):
     # measured relative errors -9.5e-3, -2.4e-3, -6.0e-4 (order 2.00) for u, v and w alike: the
     # stencil's 1 - (sin x / x)^2
     assert errs[-1] < 1e-3 and np.all((orders > 1.9) & (orders < 2.1)), (errs, orders)
+
+
+# --- scene.walls and scene.plates in the stepper --------------------------------------------
+
+CLOSED = [
+    "grid.shape=[8,6,10]",
+    "run.progress=false",
+    "render=none",
+    "scene.terms.particles=false",
+    "scene.terms.confinement=false",
+    "scene.terms.emitter=false",
+    "scene.T_bottom_noise=0",
+    "pressure=fft",
+]
+
+
+@pytest.mark.parametrize("diffusion", ["explicit", "implicit"])
+def test_a_free_slip_channel_in_the_stepper_keeps_its_flow(compose, diffusion):
+    from steamlab.core.build import build_run
+
+    base = CLOSED + [
+        "grid.sides=periodic",
+        "grid.top=wall",
+        "scene.terms.buoyancy=false",
+        "scene.nu=0.3",
+        f"diffusion={diffusion}",
+        "advection=semi_lagrangian",
+    ]
+    speeds = {}
+    for walls in ("no_slip", "free_slip"):
+        run = build_run(compose(base + [f"scene.walls.bottom={walls}", f"scene.walls.top={walls}"]))
+        st, s = run.stepper, run.state
+        st.initialise()
+        s.u.fill(0.8)
+        s.v.fill(-0.3)
+        for _ in range(5):
+            st.step(0.1)
+        speeds[walls] = (s.u.min(), s.u.max(), s.v.min(), s.v.max(), np.abs(s.w).max())
+    lo, hi, vlo, vhi, w = speeds["free_slip"]
+    assert abs(lo - 0.8) < 1e-13 and abs(hi - 0.8) < 1e-13 and abs(vlo + 0.3) < 1e-13 and abs(vhi + 0.3) < 1e-13
+    assert w < 1e-13
+    assert speeds["no_slip"][0] < 0.7  # no-slip plates brake the layers next to them
+
+
+def test_plates_hold_the_conduction_profile_and_a_vapour_plate_is_counted_as_emitted(compose):
+    from steamlab.core.build import build_run
+    from steamlab.kernels import reductions as dg
+
+    run = build_run(
+        compose(
+            CLOSED
+            + [
+                "grid.sides=periodic",
+                "grid.top=wall",
+                "scene.terms.buoyancy=false",
+                "scene.D_t=0.5",
+                "scene.D_0=2.0",
+                "scene.T_a=1.0",
+                "scene.plates.bottom.T=1.5",
+                "scene.plates.top.T=0.5",
+                "scene.plates.bottom.qv=0.4",
+                "diffusion=implicit",
+                "diffusion.tol=1e-14",
+                "diffusion.max_iter=2000",
+            ]
+        )
+    )
+    st, s, g = run.stepper, run.state, run.grid
+    W0 = st.initialise()
+    emitted = 0.0
+    for _ in range(60):
+        rep = st.step(5.0)
+        emitted += rep.emitted
+    z = g.centres("z")[:, None, None]
+    d = g.extent[2]
+    assert np.abs(s.T - (1.5 - z / d)).max() < 1e-9  # the linear profile between the plates
+    assert np.abs(s.qv - 0.4).max() < 1e-6  # the vapour plate fills the closed box to its value
+    W = dg.field_sum(s.qv) * g.cell_volume
+    assert emitted > 0.99 * 0.4 * g.cell_volume * g.nx * g.ny * g.nz
+    assert abs(W - W0 - emitted) < 1e-12 * W
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["scene.plates.top.T=0.5"], "scene.plates.top.T=0.5 is not allowed: a top plate needs a lid"),
+        (
+            ["grid.top=wall", "scene.terms.emitter=true", "scene.plates.bottom.T=1.5"],
+            "scene.plates.bottom.T=1.5 is not allowed: a bottom plate replaces the water surface",
+        ),
+        (["grid.top=wall", "scene.D_t=0", "scene.plates.top.T=0.5"], "needs scene.D_t > 0"),
+        (["grid.top=wall", "scene.D_0=0", "scene.plates.top.qv=0.5"], "needs scene.D_0 > 0"),
+        (["grid.top=wall", "diffusion=none", "scene.plates.top.T=0.5"], "diffusion=none diffuses nothing"),
+        (["scene.walls.top=free_slip"], "scene.walls.top='free_slip' is not allowed: free_slip needs a lid"),
+        (["scene.walls.sides=free_slip", "grid.sides=periodic"], "free_slip needs side walls"),
+        (["scene.walls.bottom=slip"], "scene.walls.bottom='slip' is not allowed: one of no_slip, free_slip"),
+    ],
+)
+def test_bad_walls_and_plates_are_refused_by_name(compose, overrides, message):
+    from steamlab.core.build import build_run
+    from steamlab.core.config import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        build_run(compose(CLOSED + ["scene.D_t=0.1", "scene.D_0=0.1"] + overrides))
