@@ -1,4 +1,15 @@
-"""Rayleigh–Bénard onset: viscosity, Dirichlet plates and periodic sides validated together (issue 5).
+"""Rayleigh–Bénard onset: viscosity, Dirichlet plates and periodic sides validated together (issues 5, 16).
+
+Both ways (issue 16): rigid plates (``Setup(walls="no_slip")``, the default), whose onset is
+found as below and extrapolated in space (:func:`onset_space_extrapolated`: -0.14 % from the
+neutral Ra of the box's wavelength from nz = 12 and 16), and free-slip plates
+(``Setup(walls="free_slip")``), whose growth rate has a closed form (:func:`free_slip_growth_rate`,
+Rayleigh 1916; -1.58 % at nz = 16, Ra = 2000) and a discrete twin derived by hand
+(:func:`free_slip_discrete_growth_rate`, matched to 3e-8).  The plates are the scene's keys
+``scene.walls`` and ``scene.plates``, made into the diffusion plugin's conditions by the same
+:class:`~steamlab.diffusion.bc.Boundary` constructors the stepper uses, so the same layer is the
+scene ``rayleigh_benard_rigid`` / ``rayleigh_benard_free`` (:meth:`Setup.scene_overrides` gives the
+overrides for any Setup; from the same state the stepper and this module agree bit for bit).
 
 A fluid layer of depth d between a hot rigid plate (bottom) and a cold rigid plate (top),
 periodic in x and y, becomes unstable when the Rayleigh number Ra = g alpha dT d^3 /
@@ -101,6 +112,7 @@ class Setup:
     diffusion: dict = field(default_factory=lambda: {"name": "explicit"})
     pressure: dict = field(default_factory=lambda: {"name": "fft"})
     advection: dict | None = None  # None: linearised explicitly; else a registry advection plugin on the full T
+    walls: str = "no_slip"  # the plates' velocity condition (scene.walls): no_slip (rigid) | free_slip (stress-free)
     threads: int = 1  # numba threads while stepping (0: leave numba's setting); tiny grids run fastest on one
 
     @property
@@ -125,8 +137,33 @@ class Setup:
             f"nz={self.nz} cells across the layer, nx={self.cells_x} along x (Lx = {self.cells_x / self.nz:.4g} d), "
             f"ny=1; Pr={self.Pr:g}; dt={self.dt:.4g} d^2/kappa ({self.dt_factor:g} h^2/max(nu, kappa)), "
             f"{self.steps} steps; fit window t in [{self.window[0]:g}, {self.window[1]:g}] d^2/kappa; "
-            f"diffusion={self.diffusion['name']}, pressure={self.pressure['name']}, advection={adv}"
+            f"diffusion={self.diffusion['name']}, pressure={self.pressure['name']}, advection={adv}; "
+            f"plates {self.walls}"
         )
+
+    def scene_overrides(self, Ra: float) -> list[str]:
+        """The Hydra overrides that set this layer up as a scene run by steamlab's own stepper
+        (conf/scene/rayleigh_benard_rigid.yaml or _free.yaml, then the grid, the step and Ra): the
+        same buoyancy, walls, plates, viscosity and diffusion.  The stepper advects with the run's
+        advection plugin, so it is this Setup with ``advection`` that plugin (default muscl)."""
+        scene = "rayleigh_benard_rigid" if self.walls == "no_slip" else "rayleigh_benard_free"
+        out = [
+            f"scene={scene}",
+            f"grid.shape=[{self.cells_x},1,{self.nz}]",
+            f"grid.h={self.h!r}",
+            f"run.dt={self.dt!r}",
+            f"run.steps={self.steps}",
+            f"scene.k_b={Ra * self.Pr * RayleighBenard.T_a / RayleighBenard.dT!r}",
+            f"scene.nu={self.Pr!r}",
+            f"diffusion={self.diffusion['name']}",
+            f"pressure={self.pressure['name']}",
+        ]
+        out += [f"diffusion.{k}={v!r}" for k, v in self.diffusion.items() if k != "name"]
+        out += [f"pressure.{k}={v!r}" for k, v in self.pressure.items() if k != "name"]
+        if self.advection is not None:
+            out.append(f"advection={self.advection['name']}")
+            out += [f"advection.{k}={v!r}" for k, v in self.advection.items() if k != "name"]
+        return out
 
 
 @jit(parallel=True)
@@ -162,9 +199,18 @@ class RayleighBenard:
             check_boundaries("advection", su.advection["name"], self.advection, g)
         # g alpha = Ra nu kappa / (dT d^3); B = k_b (T - T_a) / (T_a rho)
         self.buoyancy = Buoyancy(self.Ra * self.nu * self.kappa / self.dT * self.T_a, self.T_a, 1.0)
-        self.plates = Boundary.scalar(g, bottom=self.T_a + 0.5 * self.dT, top=self.T_a - 0.5 * self.dT)
+        # the scene's keys (scene.walls, scene.plates), turned into the diffusion plugin's conditions by the
+        # same functions the stepper uses
+        self.walls = {"sides": "no_slip", "bottom": su.walls, "top": su.walls}
+        self.velocity_bc = {c: Boundary.velocity(g, c, self.walls) for c in "uvw"}
+        self.plates = Boundary.plates(g, self.plate_values(), "T")
         self.energy = np.zeros(su.steps + 1)
         self.times = np.arange(su.steps + 1) * self.dt
+
+    @classmethod
+    def plate_values(cls) -> dict:
+        """``scene.plates`` of the layer: the bottom at T_a + dT / 2, the top at T_a - dT / 2."""
+        return {"bottom": {"T": cls.T_a + 0.5 * cls.dT}, "top": {"T": cls.T_a - 0.5 * cls.dT}}
 
     def conduction(self) -> np.ndarray:
         z = self.grid.centres("z")[:, None, None]
@@ -186,8 +232,8 @@ class RayleighBenard:
         if self.advection is not None:
             self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
             s.swap_velocity()
-        for c in "uvw":  # viscosity: no-slip plates, periodic sides (the default velocity conditions)
-            self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), loc=c)
+        for c in "uvw":  # viscosity: the plates no-slip or free-slip (setup.walls), periodic sides
+            self.diffusion.diffuse(g, getattr(s, c), self.nu, dt, getattr(s, c + "_b"), bc=self.velocity_bc[c], loc=c)
         s.swap_velocity()
         self.pressure.project(g, s.u, s.v, s.w, dt, 1.0, s.p)
         if self.advection is None:
@@ -301,6 +347,89 @@ def neutral_curve(k: float, n: int = 48) -> float:
     return (4.0 * r2 - r1) / 3.0
 
 
+def onset_space_extrapolated(nzs=(12, 16), ras=(1600.0, 1800.0), setup: Setup | None = None, refine: int = 1):
+    """:func:`onset_dt_extrapolated` at two resolutions nz_1 < nz_2 (each at dt -> 0), then Richardson in
+    space: the remaining error is second order (-5 (h/d)^2), so Ra_c(h -> 0) = (nz_2^2 Ra_2 - nz_1^2 Ra_1)
+    / (nz_2^2 - nz_1^2).  Returns ({nz: Ra_c at dt -> 0}, the extrapolated Ra_c)."""
+    setup = setup or Setup()
+    rc = {n: onset_dt_extrapolated(ras, replace(setup, nz=n, nx=None), refine)[2] for n in nzs}
+    return rc, richardson_space(rc)
+
+
+def richardson_space(rc: dict) -> float:
+    """Second-order Richardson extrapolation of {nz: value} at two resolutions to h -> 0."""
+    (n1, r1), (n2, r2) = sorted(rc.items())
+    return (n2 * n2 * r2 - n1 * n1 * r1) / (n2 * n2 - n1 * n1)
+
+
+# --- free-slip plates: the exact dispersion relation -------------------------------------------
+
+
+def free_slip_growth_rate(Ra: float, k: float = math.pi, Pr: float = 1.0) -> float:
+    """The growth rate between free-slip plates (Rayleigh 1916), exact, in kappa / d^2.
+
+    With stress-free, fixed-temperature plates (w = d^2 w / dz^2 = theta = 0 at z = 0, d) the modes are
+    w, theta ~ sin(pi z / d) cos(k x) exactly.  In this module's units (d = kappa = dT = 1, buoyancy
+    B = Ra Pr theta, base gradient dT_0/dz = -1) the linear equations d(lap w)/dt = Pr lap^2 w +
+    Ra Pr lap_h theta and d(theta)/dt = w + lap theta give, with lap -> -q^2, q^2 = k^2 + pi^2 and
+    lap_h -> -k^2,
+
+        (sigma + Pr q^2) (sigma + q^2) q^2 = Ra Pr k^2,
+
+    whose larger root is sigma = [-(1 + Pr) q^2 + sqrt((1 - Pr)^2 q^4 + 4 Ra Pr k^2 / q^2)] / 2.  It is
+    zero at Ra = q^6 / k^2 (:func:`free_slip_neutral`; 8 pi^4 = 779.27 at k = pi, the minimum
+    27 pi^4 / 4 = 657.51 at k = pi / sqrt 2)."""
+    q2 = k * k + math.pi**2
+    return 0.5 * (-(1.0 + Pr) * q2 + math.sqrt((1.0 - Pr) ** 2 * q2 * q2 + 4.0 * Ra * Pr * k * k / q2))
+
+
+def free_slip_neutral(k: float = math.pi) -> float:
+    """The neutral Ra between free-slip plates at wavenumber k: (k^2 + pi^2)^3 / k^2."""
+    return (k * k + math.pi**2) ** 3 / (k * k)
+
+
+def free_slip_discrete_growth_rate(Ra: float, setup: Setup) -> float:
+    """What :class:`RayleighBenard` must measure with free-slip plates, derived by hand from its step.
+
+    On the MAC grid with free-slip plates the discrete modes are the continuous ones sampled:
+    theta = Th sin(pi z) cos(k x) at the centres (Dirichlet ghost -interior), w = W sin(pi z) cos(k x)
+    on the w faces (held 0 on the plates), u = U cos(pi z) sin(k x) on the u faces (mirrored ghost).
+    With s_k = sin(k h / 2), s_p = sin(pi h / 2), c_p = cos(pi h / 2) and S = s_k^2 + s_p^2 the
+    7-point Laplacian of each is -lam, lam = 4 S / h^2; the buoyancy averages theta onto the w faces
+    (a factor c_p), the base advection averages w onto the centres (c_p); the exact projection keeps
+    s_k U + s_p W = 0, so the buoyancy's W-increment survives as a fraction s_k^2 / S.  One step
+    (buoyancy, viscosity, projection, base advection, heat diffusion) is then the 2 x 2 map
+
+        W' = g_nu (W + dt Ra Pr c_p (s_k^2 / S) Th),   Th' = g_kappa (Th + dt c_p W'),
+
+    g the diffusion plugin's amplification of lam (forward Euler (1 - D dt lam / n)^n over n
+    sub-steps; the theta scheme (1 - (1 - theta) D dt lam) / (1 + theta D dt lam)).  sigma is the log of
+    its larger eigenvalue over dt.  Requires the linearised advection and an exact projection."""
+    if setup.advection is not None:
+        raise ValueError("the discrete dispersion relation is for the linearised advection (Setup.advection=None)")
+    h, dt, Pr, k = setup.h, setup.dt, setup.Pr, 2.0 * math.pi / (setup.cells_x * setup.h)
+    sk, sp, cp = math.sin(0.5 * k * h), math.sin(0.5 * math.pi * h), math.cos(0.5 * math.pi * h)
+    S = sk * sk + sp * sp
+    lam = 4.0 * S / (h * h)
+    name = setup.diffusion["name"]
+    plugin = build("diffusion", setup.diffusion)
+
+    def amp(D: float, weight: float) -> float:
+        x = D * dt * lam
+        if name == "explicit":
+            n = plugin.substeps(dt, D, h, weight)
+            return (1.0 - x / n) ** n
+        if name == "implicit":
+            th = float(plugin.params.theta)
+            return (1.0 - (1.0 - th) * x) / (1.0 + th * x)
+        raise ValueError(f"no discrete dispersion relation for diffusion={name}")
+
+    g_nu, g_k = amp(Pr, 6.0), amp(1.0, 7.0)  # weight 7: the Dirichlet plates of the temperature
+    a = dt * Ra * Pr * cp * sk * sk / S
+    M = np.array([[g_nu, g_nu * a], [g_k * dt * cp * g_nu, g_k * (1.0 + dt * cp * g_nu * a)]])
+    return math.log(np.abs(np.linalg.eigvals(M)).max()) / dt
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m steamlab.studies.rayleigh_benard",
@@ -315,7 +444,15 @@ def main(argv=None) -> int:
     p.add_argument("--pressure", default="fft")
     p.add_argument("--refine", type=int, default=1, help="regula-falsi refinements after the interpolation")
     p.add_argument("--no-extrapolate", action="store_true", help="skip the second run at dt/2 and the dt -> 0 value")
+    p.add_argument(
+        "--walls",
+        choices=("no_slip", "free_slip"),
+        default="no_slip",
+        help="the plates: no_slip (rigid: onset tables) or free_slip (growth rates against the exact relation)",
+    )
     a = p.parse_args(argv)
+    if a.walls == "free_slip":
+        return _free_slip_table(a)
     print(
         f"rigid-rigid reference: Ra_c = {RA_C}, k_c = {K_C} (wavelength {WAVELENGTH_C:.4f} d); "
         f"neutral Ra at k = pi (wavelength 2.0 d): {neutral_curve(math.pi):.2f}"
@@ -328,6 +465,7 @@ def main(argv=None) -> int:
             print(f"{r:10.2f} {s:18.5f}")
         print(f"Ra_c = {ra_c:.2f}: {100 * (ra_c / RA_C - 1):+.2f} % from {RA_C} ({seconds:.1f} s)")
 
+    rc0 = {}
     for nz in a.nz:
         su = Setup(
             nz=nz,
@@ -346,6 +484,37 @@ def main(argv=None) -> int:
         if len(rcs) == 2:
             r0 = 2 * rcs[1] - rcs[0]
             print(f"Ra_c extrapolated to dt -> 0 (first order): {r0:.2f}: {100 * (r0 / RA_C - 1):+.2f} % from {RA_C}")
+            rc0[nz] = r0
+    if len(rc0) >= 2:
+        n1, n2 = sorted(rc0)[-2:]
+        r = richardson_space({n1: rc0[n1], n2: rc0[n2]})
+        neutral = neutral_curve(math.pi)
+        print(
+            f"Ra_c extrapolated to h -> 0 (second order, nz = {n1}, {n2}): {r:.2f}: "
+            f"{100 * (r / neutral - 1):+.2f} % from the neutral Ra at the box's wavelength, {neutral:.2f}"
+        )
+    return 0
+
+
+def _free_slip_table(a) -> int:
+    """sigma between free-slip plates at each Ra and nz, against the exact and the scheme's own relation."""
+    print(f"free-slip plates: neutral Ra at k = pi (wavelength 2.0 d) = 8 pi^4 = {free_slip_neutral(math.pi):.2f}")
+    for nz in a.nz:
+        su = Setup(
+            nz=nz,
+            Pr=a.pr,
+            dt_factor=a.dt_factor,
+            window=tuple(a.window),
+            diffusion={"name": a.diffusion},
+            pressure={"name": a.pressure},
+            walls="free_slip",
+        )
+        print(f"\n{su.describe()}")
+        print(f"{'Ra':>10} {'sigma':>10} {'exact':>10} {'error %':>8} {'scheme':>10} {'rel. diff':>10}")
+        for ra in a.ra:
+            sg, ex = growth_rate(ra, su), free_slip_growth_rate(ra, math.pi, a.pr)
+            dis = free_slip_discrete_growth_rate(ra, su)
+            print(f"{ra:10.1f} {sg:10.5f} {ex:10.5f} {100 * (sg / ex - 1):+8.3f} {dis:10.5f} {sg / dis - 1:10.2e}")
     return 0
 
 

@@ -11,7 +11,17 @@ Growth rate: least-squares slope of ln(kinetic energy)/2 over t in [0.25, 0.45] 
 when the leading mode dominates (the slopes over the two halves agree to 1e-5).
 Ra_c: sigma at Ra = 1600 and 1800, the zero by linear interpolation, refined by one run
 at the estimate (regula falsi).  Measured: 1687.45 at dt (-1.19 %), 1680.86 at dt / 2,
-1674.27 extrapolated to dt -> 0 (-1.96 %, the second-order space error).
+1674.27 extrapolated to dt -> 0 (-1.96 %, the second-order space error).  With nz = 12 as well
+(1649.98 at dt -> 0), Richardson in space gives 1705.53: -0.14 % from the neutral Ra of the box's
+wavelength (1707.92), inside 1 %, from the runs the other tests need anyway.
+
+Free-slip plates (scene.walls free_slip, Setup(walls="free_slip")): the modes are sin(pi z) exactly,
+and the growth rate has a closed form (Rayleigh 1916; free_slip_growth_rate).  At Ra = 2000, nz = 16,
+dt = 0.05 h^2: measured 11.6962 against 11.8836 (-1.58 %; -0.75 % space, -0.83 % time), and against
+the scheme's own dispersion relation, derived by hand (free_slip_discrete_growth_rate), to 3e-8.
+
+The scenes conf/scene/rayleigh_benard_{rigid,free}.yaml are the same physics run by the stepper:
+from the same state the stepper and the study (with the stepper's advection) agree bit for bit.
 """
 
 from __future__ import annotations
@@ -26,9 +36,13 @@ from steamlab.studies.rayleigh_benard import (
     RA_C,
     RayleighBenard,
     Setup,
+    free_slip_discrete_growth_rate,
+    free_slip_growth_rate,
+    free_slip_neutral,
     neutral_curve,
     onset,
     onset_dt_extrapolated,
+    richardson_space,
 )
 
 SETUP = Setup(nz=16, dt_factor=0.05, window=(0.25, 0.45))
@@ -52,13 +66,27 @@ def test_growth_rate_changes_sign_within_3_percent_of_1707_76(nz16):
     assert rc0 == pytest.approx(1674.27, abs=2.0)
 
 
-def test_the_remaining_error_is_second_order_in_space(nz16):
+@pytest.fixture(scope="module")
+def nz12():
+    return onset_dt_extrapolated((1600.0, 1800.0), Setup(nz=12, dt_factor=0.05))
+
+
+def test_the_remaining_error_is_second_order_in_space(nz16, nz12):
     *_, rc16 = nz16
-    *_, rc12 = onset_dt_extrapolated((1600.0, 1800.0), Setup(nz=12, dt_factor=0.05))
+    *_, rc12 = nz12
     e12, e16 = abs(rc12 / RA_C - 1.0), abs(rc16 / RA_C - 1.0)
     order = math.log(e12 / e16) / math.log(16 / 12)
     # measured: -3.38 % at nz = 12, -1.96 % at 16 (order 1.89; 1.95 and 2.00 on to 24 and 32)
     assert rc12 < rc16 < RA_C and 1.6 < order < 2.3, (rc12, rc16, order)
+
+
+def test_rigid_onset_within_1_percent_of_the_neutral_ra_of_the_box_by_richardson_in_space(nz16, nz12):
+    rc0 = richardson_space({12: nz12[2], 16: nz16[2]})
+    neutral = neutral_curve(math.pi)  # the box's wavelength 2.0 d: 1707.92
+    # measured 1705.53 (-0.14 %); at nz = 16 alone -1.97 % (dt -> 0) or -1.20 % (dt = 0.05 h^2)
+    assert abs(rc0 / neutral - 1.0) < 0.01, (rc0, neutral)
+    assert rc0 == pytest.approx(1705.53, abs=2.0)
+    assert richardson_space({12: 1.0, 16: 1.0}) == pytest.approx(1.0)  # constants stay constant
 
 
 def test_crank_nicolson_diffusion_reaches_the_dt_to_0_value_directly(nz16):
@@ -118,3 +146,70 @@ def test_the_reference_values_from_an_independent_solve():
     at_pi = neutral_curve(math.pi)
     assert 0.0 < at_pi - RA_C < 0.3  # the 2.0 d box: 0.01 % above the minimum
     assert neutral_curve(3.0) > at_pi and neutral_curve(3.3) > RA_C
+
+
+# --- free-slip plates ----------------------------------------------------------------------------
+
+FREE = Setup(nz=16, dt_factor=0.05, walls="free_slip")
+
+
+def test_the_free_slip_dispersion_relation():
+    # neutral at Ra = q^6 / k^2: 8 pi^4 at k = pi; the minimum 27 pi^4 / 4 at k = pi / sqrt 2
+    assert free_slip_neutral(math.pi) == pytest.approx(8 * math.pi**4)
+    assert free_slip_growth_rate(8 * math.pi**4) == pytest.approx(0.0, abs=1e-12)
+    kc = math.pi / math.sqrt(2)
+    assert free_slip_neutral(kc) == pytest.approx(27 * math.pi**4 / 4)
+    assert free_slip_neutral(0.95 * kc) > free_slip_neutral(kc) < free_slip_neutral(1.05 * kc)
+    # Pr = 1: sigma = -q^2 + k sqrt(Ra) / q; any Pr: a root of (s + Pr q^2)(s + q^2) q^2 = Ra Pr k^2
+    assert free_slip_growth_rate(2000.0) == pytest.approx(-2 * math.pi**2 + math.sqrt(1000.0))
+    for Pr in (0.1, 0.7, 7.0):
+        sg, q2 = free_slip_growth_rate(1500.0, 2.5, Pr), 2.5**2 + math.pi**2
+        assert (sg + Pr * q2) * (sg + q2) * q2 == pytest.approx(1500.0 * Pr * 2.5**2, rel=1e-12)
+
+
+def test_free_slip_growth_rate_within_2_percent_of_the_exact_dispersion_relation():
+    rb = RayleighBenard(2000.0, FREE)
+    sigma = rb.run()
+    exact = free_slip_growth_rate(2000.0)
+    # measured 11.6962 against 11.8836: -1.58 % (-0.75 % the stencil, -0.83 % forward Euler's splitting)
+    assert abs(sigma / exact - 1.0) < 0.02, (sigma, exact)
+    # the scheme's own dispersion relation, derived by hand: measured to 3e-8 (the fit of one mode)
+    assert sigma == pytest.approx(free_slip_discrete_growth_rate(2000.0, FREE), rel=1e-6)
+    # the plates slip: u next to them is as large as anywhere (a no-slip plate would hold it near 0)
+    u = np.abs(rb.state.u)
+    assert u[0].max() > 0.95 * u.max() and u[-1].max() > 0.95 * u.max()
+    assert not rb.state.w[0].any() and not rb.state.w[-1].any()
+
+
+def test_free_slip_with_crank_nicolson_follows_its_own_dispersion_relation():
+    su = Setup(nz=8, dt_factor=0.2, walls="free_slip", diffusion={"name": "implicit", "theta": 0.5, "tol": 1e-13})
+    sigma = RayleighBenard(2000.0, su).run()
+    assert sigma == pytest.approx(free_slip_discrete_growth_rate(2000.0, su), rel=1e-6)
+
+
+# --- the scenes are the study ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("walls", ["no_slip", "free_slip"])
+def test_the_scene_run_by_the_stepper_is_the_study_bit_for_bit(compose, walls):
+    """conf/scene/rayleigh_benard_{rigid,free}.yaml with the study's grid, step and Ra (Setup.scene_overrides)
+    and the study's initial state: the stepper and the study (with the stepper's advection, muscl) give
+    the same fields, bit for bit."""
+    from steamlab.core.build import build_run
+
+    su = Setup(nz=8, dt_factor=0.05, walls=walls, advection={"name": "muscl"})
+    run = build_run(compose(su.scene_overrides(1800.0)))
+    assert run.cfg.scene.walls.bottom == walls and run.cfg.scene.plates.top.T == 0.5
+    rb = RayleighBenard(1800.0, su)
+    rb.initialise()
+    st, s = run.stepper, run.state
+    st.initialise()
+    s.T[...] = rb.state.T
+    dt = float(run.cfg.run.dt)
+    assert dt == rb.dt
+    for _ in range(60):
+        st.step(dt)
+    rb.advance(60)
+    for k in ("T", "u", "v", "w"):
+        assert np.array_equal(getattr(s, k), getattr(rb.state, k)), k
+    assert np.abs(s.w).max() > 1e-6  # the perturbation moved the air
