@@ -93,6 +93,9 @@ def zalesak(spec, grid: MacGrid, angle: float = 0.0, about=None) -> np.ndarray:
     R = float(spec.radius) * L
     w, depth = float(spec.slot[0]) * L, float(spec.slot[1]) * L
     a, b = coord[a_ax], coord[b_ax]
+    angle = math.remainder(float(angle), 2.0 * math.pi)
+    if abs(angle) < 1e-9:  # whole turns: the disk itself, without rounding the cells on its edges
+        angle = 0.0
     if angle:  # a point is in the turned disk when turning it back lands it in the disk
         oa, ob = float(about[EXTENT[a_ax]]) * La, float(about[EXTENT[b_ax]]) * Lb
         c, s_ = math.cos(angle), math.sin(angle)

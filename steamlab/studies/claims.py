@@ -664,9 +664,11 @@ def speed_vs_error_report(table, ref_job, why: str, sweep_dir) -> str:
 
 from steamlab.studies.stability import stability_collect  # noqa: E402  (its own module: a different study)
 from steamlab.studies.steam_fog import steam_fog_collect  # noqa: E402  (its own module: a different study)
+from steamlab.studies.validation import validation_collect  # noqa: E402  (its own module: a different study)
 
 STUDY_COLLECTORS = {
     "speed_vs_error": speed_vs_error_collect,
     "stability": stability_collect,
     "steam_fog": steam_fog_collect,
+    "validation": validation_collect,
 }

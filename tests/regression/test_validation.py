@@ -204,3 +204,42 @@ def test_droplets_beyond_capacity_or_outside_are_refused(compose):
         _built(compose, "grid.shape=[6,6,6]", "scene.max_particles=3", "+scene.droplets=[{count: [2, 2, 1]}]")
     with pytest.raises(ConfigError, match=r"scene.droplets\[0\]"):
         _built(compose, "grid.shape=[6,6,6]", "+scene.droplets=[{position: [0.5, 0.5, 1.0]}]")
+
+
+def _job(compose, sweep, name, overrides):
+    """One job of a hand-made sweep: the run, and the .hydra files steamlab-collect reads."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    from steamlab.api import run
+
+    cfg = compose(["+experiment=validation", *overrides, "run.progress=false"])
+    out = sweep / name
+    run(cfg, out)
+    (out / ".hydra").mkdir()
+    (out / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+    (out / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+
+
+def test_validation_collector_reports_each_check(compose, tmp_path):
+    """steamlab-collect on three tiny cases: the settling droplets and the blob pass (terminal velocity
+    to 1e-6, the saturation adjustment to 1%, water and heat to round-off); Zalesak's disk on 12 x 12
+    cells a quarter turn misses its 100^2 tolerance and is reported as a failure, with its grid."""
+    from steamlab.studies.collect import collect
+
+    sweep = tmp_path / "sweep"
+    _job(
+        compose,
+        sweep,
+        "0",
+        ["+validation=settling", "grid.shape=[4,4,8]", "run.steps=150", "output.checkpoint_every=150"],
+    )
+    _job(compose, sweep, "1", ["+validation=blob", "grid.shape=[8,8,8]", "run.steps=12"])
+    _job(compose, sweep, "2", ["+validation=zalesak", "grid.shape=[12,12,2]", "run.steps=150"])
+    table, _ = collect(sweep)
+    text = (sweep / "report.md").read_text()
+    assert list(table["passed"]) == [True, True, False]
+    assert list(table["case"]) == ["settling", "blob", "zalesak"]
+    assert "| settling | 4x4x8 | mean vertical droplet velocity | -0.05857 | -0.05857 |" in text
+    assert "| zalesak | 12x12x2 | L1 error against the exact disk |" in text and "FAIL" in text
+    assert "2 of 3 cases pass every check; failing: zalesak." in text

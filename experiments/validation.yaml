@@ -1,0 +1,29 @@
+# @package _global_
+# validation: every validation case (conf/validation/NAME.yaml: a scene of conf/scene/validation_*.yaml
+# with the grid and run length it is measured at) run once, each measured against its analytic value.
+#
+# Cases:      zalesak (Zalesak's slotted disk, one revolution in a held rigid rotation), settling
+#             (droplets at the drag law's terminal velocity in a held uniform wind), taylor_green (an
+#             inviscid Taylor-Green vortex keeps its kinetic energy), blob (a supersaturated blob
+#             condenses to its saturation-adjusted state in a closed box, water and heat kept).
+#             Another case is a conf/validation/NAME.yaml with case.name NAME, an entry in
+#             steamlab/studies/validation.py CASES, and its name added to the sweep below.
+# Hypothesis: each measured value is within its stated tolerance of the analytic one.
+# Metric:     per case and check (summary.csv, report.md): measured, analytic, tolerance, pass/fail,
+#             grid; read from the job's diagnostics.nc, fields.nc and checkpoints
+#             (steamlab/studies/validation.py, docs/studies.md#validation).
+# Pass rule:  every check of every case within its tolerance.
+#
+# Run:     steamlab -m +experiment=validation hydra/launcher=joblib
+# Collect: steamlab-collect multirun/validation/<date>     (summary.csv, sweep.nc, report.md)
+study: validation
+defaults:
+  - override /render: none   # a study measures; steamlab-render draws any run afterwards
+run:                         # run.steps, run.dt and the outputs are each case's (conf/validation/)
+  progress: false
+hydra:
+  sweep:
+    dir: multirun/validation/${now:%Y-%m-%d_%H-%M-%S}
+  sweeper:
+    params:
+      +validation: zalesak,settling,taylor_green,blob
