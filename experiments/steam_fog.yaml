@@ -12,10 +12,10 @@
 # Metric:     per run, the condensed fraction: the water condensed into droplets over the last
 #             two thirds of the run divided by the vapour the water gave over the same steps
 #             (diagnostics condensed_mass, water_emitted).  Steam forms when the fraction is at
-#             least 1e-4 in each half of that window (steamlab/studies/steam_fog.py).  Per
+#             least 1e-5 in each half of that window (steamlab/studies/steam_fog.py).  Per
 #             (T_w, RH): the onset bracket (the largest difference without steam, the smallest
-#             with), its midpoint, and a threshold-free estimate (the square root of the fraction
-#             extrapolated to 0 from the two nearest rooms with steam).
+#             with) and its midpoint; the same bracket for any condensation at all; and how many
+#             pass at ten times the threshold.
 # Pass rule:  the bracket lies within 2 K of dT*, the runs are monotone (no steam at a smaller
 #             difference than a room without steam), for every (T_w, RH).
 #
@@ -32,9 +32,9 @@
 #   removes it), so
 # - the water is a round pool (radius 0.3 of the box) on a dry floor: its plume mixes the air;
 # - qv_bottom follows T_bottom (saturated at every swept T_w), qv_ambient follows T_a and RH;
-# - particle_mass 1e-11 kg (about 19 droplets of 5 um per parcel, the scene has 1e-9): the 1e-4
-#   threshold is then hundreds of parcels per half-window, not two, so the stochastic spawning
-#   of parcels (docs/model.md#decisions, decision 6) cannot decide the onset.
+# - particle_mass 1e-11 kg (about 19 droplets of 5 um per parcel, the scene has 1e-9): the 1e-5
+#   threshold is then at least 6 parcels per half-window (30 C water), not 0.06, so the stochastic spawning
+#   of parcels (docs/model.md#particle-mass) cannot decide the onset.
 # - a 16 cm box of 1 cm cells (16^3) for 300 steps of 10 ms: the plume reaches the top in about
 #   1 s, the first 100 steps are the transient.
 #

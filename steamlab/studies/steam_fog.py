@@ -14,20 +14,22 @@ Per run (from its ``diagnostics.nc`` and its resolved config):
 - ``condensed_fraction``: the water condensed into droplets over the window (``condensed_mass``)
   over the vapour the water gave over the same steps (``water_emitted``), and the same for each
   half;
-- ``steam``: steam forms when the fraction is at least ``STEAM_FRACTION`` (1e-4) in *each* half,
+- ``steam``: steam forms when the fraction is at least ``STEAM_FRACTION`` (1e-5) in *each* half,
   so that a burst of a few parcels is not steam and the steam must persist.  Below dT* no state
-  on the mixing line is supersaturated, so a linear, equal-diffusivity model condenses exactly
-  nothing; the threshold only has to keep the stochastic parcels and any slight departure from the
-  line (a limited scheme, unequal diffusivities) from counting.
+  on the mixing line is supersaturated, so a model that mixes on the line condenses exactly
+  nothing; the threshold has to keep single stochastic parcels and any slight departure from the
+  line (a limited scheme, unequal diffusivities) from counting, and be small enough that the
+  colder room the fraction needs to reach it once the line is supersaturated (it grows about as
+  the cube of dT - dT*: the line's largest excess as the square, its supersaturated stretch
+  linearly) stays well inside 2 K.  The report also gives the result at ten times the threshold.
 
 Per (T_w, RH), the runs sorted by dT:
 
 - the onset bracket: ``dT_dry``, the largest dT without steam, and ``dT_steam``, the smallest with;
   ``monotone`` when every run without steam has a smaller dT than every run with steam;
 - ``dT_onset``: the bracket's midpoint (half the room spacing is its uncertainty);
-- ``dT_extrapolated``: a threshold-free estimate.  Just past the onset the line's largest excess
-  over saturation grows as the square of dT - dT*, so sqrt(fraction) is linear in dT; it is
-  extrapolated to 0 through the two smallest dT with steam;
+- ``dT_no_condensation`` and ``dT_condensation``: the same bracket without a threshold, for any
+  condensation at all over the window (a fraction > 0);
 - pass: monotone, both ends of the bracket found, and the whole bracket within ``PASS_K`` (2 K) of
   dT*: dT* - 2 <= dT_dry and dT_steam <= dT* + 2.
 
@@ -44,7 +46,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-STEAM_FRACTION = 1e-4  # condensed / emitted, in each half of the window
+STEAM_FRACTION = 1e-5  # condensed / emitted, in each half of the window
+SENSITIVITY = 10.0  # the report also counts the passes at this many times STEAM_FRACTION
 TRANSIENT_SHARE = 1.0 / 3.0  # the first third of the run is left out
 PASS_K = 2.0  # K: the largest |onset - dT*| that passes
 ONSETS_CSV = "steam_fog_onsets.csv"  # the per-(T_w, RH) table, beside summary.csv
@@ -103,21 +106,6 @@ def onset_bracket(dT, steam) -> dict:
     monotone = not (dry_dT.size and wet_dT.size) or bool(dry_dT.max() < wet_dT.min())
     mid = 0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else math.nan
     return {"dT_dry": lo, "dT_steam": hi, "monotone": monotone, "dT_onset": mid}
-
-
-def extrapolated_onset(dT, fraction, steam) -> float:
-    """Where sqrt(condensed fraction) through the two smallest dT with steam reaches 0 (NaN when
-    there are fewer than two, or sqrt(fraction) does not grow between them)."""
-    dT = np.asarray(dT, dtype=float)
-    f = np.asarray(fraction, dtype=float)
-    wet = np.flatnonzero(np.asarray(steam, dtype=bool) & np.isfinite(f))
-    if wet.size < 2:
-        return math.nan
-    a, b = wet[np.argsort(dT[wet])[:2]]
-    ra, rb = math.sqrt(f[a]), math.sqrt(f[b])
-    if not rb > ra:
-        return math.nan
-    return float(dT[a] - ra * (dT[b] - dT[a]) / (rb - ra))
 
 
 def passes(predicted: float, bracket: dict, tol: float = PASS_K) -> bool:
@@ -188,14 +176,18 @@ def _run_row(job, ds: xr.Dataset) -> dict:
     return row
 
 
-def groups(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per (T_w, RH): the prediction, the onset bracket and estimates, pass/fail."""
+def groups(runs: pd.DataFrame, threshold: float = STEAM_FRACTION) -> pd.DataFrame:
+    """One row per (T_w, RH): the prediction, the onset bracket (steam at ``threshold``) and the
+    condensation bracket, pass/fail."""
     out = []
     ok = runs[np.isfinite(runs["dT"])]
     for (T_w, rh), g in ok.groupby([ok["T_w"].round(6), ok["rh"].round(4)], sort=True):
         g = g.sort_values("dT")
         pred = float(np.nanmedian(g["dT_predicted"]))
-        br = onset_bracket(g["dT"], g["steam"])
+        halves = zip(g["condensed_fraction_first"], g["condensed_fraction_second"])
+        wet = [steam_forms(a, b, threshold) for a, b in halves]
+        br = onset_bracket(g["dT"], wet)
+        cond = onset_bracket(g["dT"], np.nan_to_num(g["condensed_fraction"].values) > 0)
         out.append(
             {
                 "T_w": T_w,
@@ -203,7 +195,8 @@ def groups(runs: pd.DataFrame) -> pd.DataFrame:
                 "dT_predicted": pred,
                 "rooms": len(g),
                 **br,
-                "dT_extrapolated": extrapolated_onset(g["dT"], g["condensed_fraction"], g["steam"]),
+                "dT_no_condensation": cond["dT_dry"],
+                "dT_condensation": cond["dT_steam"],
                 "spacing": float(np.median(np.diff(g["dT"].values))) if len(g) > 1 else math.nan,
                 "pass": passes(pred, br),
                 "D_v_over_D_t": float(g["D_v_over_D_t"].median()),
@@ -217,10 +210,13 @@ def _t(T, units) -> str:
 
 
 def _f(x, spec=".2f") -> str:
-    return format(x, spec) if np.isfinite(x) else "–"
+    if not np.isfinite(x):
+        return "–"
+    digits = int(spec.strip("+.f") or 0)
+    return format(round(float(x), digits) + 0.0, spec)  # + 0.0: no "-0.00"
 
 
-def report(runs: pd.DataFrame, table: pd.DataFrame, skipped: list[str]) -> str:
+def report(runs: pd.DataFrame, table: pd.DataFrame, skipped: list[str], strict: pd.DataFrame | None = None) -> str:
     """report.md of the study: the onset per (T_w, RH) against the mixing line, then every run."""
     units = runs["units"].dropna().iloc[0] if "units" in runs and runs["units"].notna().any() else "grid"
     n_pass = int(table["pass"].sum()) if len(table) else 0
@@ -232,22 +228,34 @@ def report(runs: pd.DataFrame, table: pd.DataFrame, skipped: list[str]) -> str:
         "dT = T_w - T_r; dT* is the mixing-line prediction with the runs' own saturation law "
         "(steamlab.physics.saturation.mixing_line_onset). The onset is bracketed by the largest dT without "
         "steam and the smallest with it; *pass*: the runs are monotone in dT and the whole bracket lies within "
-        f"{PASS_K:g} K of dT*. The extrapolated onset is where sqrt(condensed fraction) through the two nearest "
-        "rooms with steam reaches 0 (no threshold).",
+        f"{PASS_K:g} K of dT*. The condensation columns bracket the same way any condensation at all "
+        "(no threshold).",
         "",
         "| T_w | RH | dT* predicted (K) | rooms | no steam up to dT (K) | steam from dT (K) | onset (K) "
-        "| onset - dT* (K) | extrapolated onset (K) | D_v / D_t | result |",
+        "| onset - dT* (K) | no condensation up to / condensation from dT (K) | D_v / D_t | result |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in table.iterrows():
         lines.append(
             f"| {_t(r['T_w'], units)} | {r['rh']:.0%} | {r['dT_predicted']:.2f} | {r['rooms']} | {_f(r['dT_dry'])} "
             f"| {_f(r['dT_steam'])} | {_f(r['dT_onset'])} ± {_f(r['spacing'] / 2, '.1f')} "
-            f"| {_f(r['dT_onset'] - r['dT_predicted'], '+.2f')} | {_f(r['dT_extrapolated'])} "
+            f"| {_f(r['dT_onset'] - r['dT_predicted'], '+.2f')} "
+            f"| {_f(r['dT_no_condensation'])} / {_f(r['dT_condensation'])} "
             f"| {r['D_v_over_D_t']:.2f} | {'PASS' if r['pass'] else '**FAIL**'}"
             f"{'' if r['monotone'] else ' (not monotone)'} |"
         )
     lines += ["", f"{n_pass} of {len(table)} (T_w, RH) pass.", ""]
+    if strict is not None and len(strict):
+        bad = [
+            f"{_t(r['T_w'], units)} at {r['rh']:.0%} (steam from dT* {_f(r['dT_steam'] - r['dT_predicted'], '+.2f')} K)"
+            for _, r in strict.iterrows()
+            if not r["pass"]
+        ]
+        lines += [
+            f"With a threshold {SENSITIVITY:g} times higher ({SENSITIVITY * STEAM_FRACTION:g}): "
+            f"{int(strict['pass'].sum())} of {len(strict)} pass" + (f"; not {', '.join(bad)}." if bad else "."),
+            "",
+        ]
     if (runs.get("T_bottom_noise", pd.Series(dtype=float)).fillna(0) > 0).any():
         lines += [
             "Warning: some runs have scene.T_bottom_noise > 0, so their surface is not one state "
@@ -294,6 +302,7 @@ def steam_fog_collect(table: pd.DataFrame, ds: xr.Dataset, jobs, sweep_dir):
             ds = ds.assign_coords({k: ("run", np.asarray(vals, dtype=float))})
     done = runs[runs.index.isin([j.name for j in jobs if j.status == "completed"])]
     tab = groups(done) if len(done) else pd.DataFrame()
+    strict = groups(done, SENSITIVITY * STEAM_FRACTION) if len(done) else pd.DataFrame()
     if sweep_dir is not None:
         tab.to_csv(Path(sweep_dir) / ONSETS_CSV, index=False)
-    return table, ds, report(done, tab, skipped)
+    return table, ds, report(done, tab, skipped, strict)

@@ -138,7 +138,7 @@ def test_collector_brackets_the_onset(tmp_path):
         n[(T_w, rh)] = (pred, x0)
         for off in (-1.5, -0.5, 0.5, 1.5, 2.5, 3.5):
             dT = pred + off
-            f = 0.01 * max(dT - x0, 0.0) ** 2
+            f = 1e-3 * max(dT - x0, 0.0) ** 2  # dT* + 0.5: 4e-5, steam at 1e-5 and not at 1e-4
             _job(tmp_path, str(k), T_w, rh, dT, f)
             k += 1
     _job(tmp_path, str(k), 343.15, 0.7, 10.0, 0.0, burst=True)  # a burst in one half only: no steam
@@ -152,7 +152,9 @@ def test_collector_brackets_the_onset(tmp_path):
     pred, x0 = n[(333.15, 0.5)]
     assert row["dT_dry"] == pytest.approx(pred - 0.5) and row["dT_steam"] == pytest.approx(pred + 0.5)
     assert row["dT_onset"] == pytest.approx(pred) and bool(row["pass"])
-    assert row["dT_extrapolated"] == pytest.approx(x0, abs=1e-9)  # sqrt(c (dT - x0)^2) is linear
+    assert row["dT_no_condensation"] == pytest.approx(pred - 0.5)
+    assert row["dT_condensation"] == pytest.approx(pred + 0.5)
+    assert "With a threshold 10 times higher (0.0001): 1 of 3 pass" in text
     far = g[(g["T_w"] == 303.15)].iloc[0]
     assert far["dT_steam"] == pytest.approx(n[(303.15, 0.3)][0] + 3.5) and not bool(far["pass"])
     assert "steam" in ds.coords and "dT_predicted" in ds.coords
