@@ -1,19 +1,18 @@
 """The water budget recomputed from ``fields.nc`` alone (docs/outputs.md#fields): in a closed box
 with no water surface (walls all round, ``scene.terms.emitter=false``) no water enters or
 leaves, so sum(vapor + steam) h^3 of every snapshot must equal that of the first, to round-off.
-The box starts with a warm, moist blob, supersaturated at its core, set up as a checkpoint at
-step 0 and resumed (``run.resume``), so droplets condense, fall under a strong gravity onto the
-floor (a wall for droplets when there is no water) and evaporate where the blob has mixed out.
-The saved ``steam`` is checked against an independent deposit (numpy) of the droplets that the
-checkpoint of the same step holds, and the run's own diagnostics are checked to be the same
-whether snapshots are written or not (saving deposits into a scratch array, never state.steam)."""
+The box starts (``scene.initial``) with a warm, moist Gaussian blob, supersaturated at its core,
+so droplets condense, fall under a strong gravity onto the floor (a wall for droplets when there
+is no water) and evaporate where the blob has mixed out.  The saved ``steam`` is checked against
+an independent deposit (numpy) of the droplets that the checkpoint of the same step holds, and
+the run's own diagnostics are checked to be the same whether snapshots are written or not
+(saving deposits into a scratch array, never into state.steam)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import xarray as xr
-from omegaconf import OmegaConf
 
 from steamlab.core.build import build_run
 from steamlab.core.config import ConfigError
@@ -21,16 +20,21 @@ from steamlab.core.grid import MacGrid
 from steamlab.core.loop import Simulation, run_simulation
 from steamlab.core.state import Droplets
 from steamlab.physics.droplets import DropletPhysics
-from steamlab.records.checkpoint import load_checkpoint, save_checkpoint
+from steamlab.records.checkpoint import load_checkpoint
 from steamlab.records.outputs import DiagnosticsPlot
 
 N, STEPS, EVERY = 10, 40, 5
+# room air at T_a = 1, dry, with a blob of T + 0.5 and qv 0.6 at its peak (Gaussian, std 1.8 cells,
+# low in the box): supersaturated at its core, qv = 0.6 > q_s(1.5) = 600 exp(-20 / (1.5 + 1.2)) = 0.37
+BLOB = ["shape=blob", "profile=gaussian", "centre=[0.5,0.5,0.3]", "radius=0.18"]
 BOX = [
     f"grid.shape=[{N},{N},{N}]",
     "grid.sides=wall",
     "grid.top=wall",
     "scene.terms.emitter=false",
     "scene.gravity=[0,0,-0.5]",  # strong: droplets reach the floor within the run
+    *(f"scene.initial.T.{b}" for b in BLOB + ["amplitude=0.5"]),
+    *(f"scene.initial.qv.{b}" for b in BLOB + ["amplitude=0.6"]),
     "run.progress=false",
     "render=none",
     f"run.steps={STEPS}",
@@ -40,30 +44,11 @@ ROUND_OFF = 1e-12
 CENTRES = ("z_c", "y_c", "x_c")
 
 
-def _blob_checkpoint(cfg, path):
-    """A step-0 checkpoint of the box: room air (T_a = 1, dry) with a Gaussian blob of
-    T = 1 + 0.5 and qv = 0.6 at its peak, radius 2.5 cells, low in the box (supersaturated where
-    qv > q_s(T) = 600 exp(-20 / (T + 1.2)): q_s(1.5) = 0.37 at the centre)."""
-    run = build_run(cfg)
-    run.stepper.initialise()
-    s = run.state
-    z, y, x = np.meshgrid(*(np.arange(n) + 0.5 for n in s.T.shape), indexing="ij")
-    blob = np.exp(-((x - N / 2) ** 2 + (y - N / 2) ** 2 + (z - 3.0) ** 2) / 2.5**2)
-    s.T[...] = 1.0 + 0.5 * blob
-    s.qv[...] = 0.6 * blob
-    W0 = float(s.qv.sum()) * run.grid.cell_volume
-    loop = {"W0": W0, "emitted": 0.0, "outflow": 0.0}
-    return save_checkpoint(path, s, loop, OmegaConf.to_yaml(cfg, resolve=True))
-
-
 def _run(compose, tmp_path, name, *extra):
-    """The box resumed from its blob checkpoint; without the diagnostics plot (seconds of drawing)."""
-    cfg = compose(BOX + list(extra))
-    ck = _blob_checkpoint(cfg, tmp_path / f"{name}_init")
-    OmegaConf.update(cfg, "run.resume", str(ck))
+    """The box, run without the diagnostics plot (seconds of drawing, nothing tested here)."""
     out = tmp_path / name
     out.mkdir()
-    sim = Simulation(build_run(cfg), out)
+    sim = Simulation(build_run(compose(BOX + list(extra))), out)
     sim.outputs = [o for o in sim.outputs if not isinstance(o, DiagnosticsPlot)]
     sim.run()
     return out
