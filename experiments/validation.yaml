@@ -4,7 +4,8 @@
 #
 # Cases:      zalesak (Zalesak's slotted disk, one revolution in a held rigid rotation), settling
 #             (droplets at the drag law's terminal velocity in a held uniform wind), taylor_green (an
-#             inviscid Taylor-Green vortex keeps its kinetic energy), blob (a supersaturated blob
+#             inviscid Taylor-Green vortex keeps its kinetic energy), taylor_green_viscous (it decays
+#             at exp(-2 nu k^2 t) between free-slip walls), blob (a supersaturated blob
 #             condenses to its saturation-adjusted state in a closed box, water and heat kept).
 #             Another case is a conf/validation/NAME.yaml with case.name NAME, an entry in
 #             steamlab/studies/validation.py CASES, and its name added to the sweep below.
@@ -26,4 +27,4 @@ hydra:
     dir: multirun/validation/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      +validation: zalesak,settling,taylor_green,blob
+      +validation: zalesak,settling,taylor_green,taylor_green_viscous,blob

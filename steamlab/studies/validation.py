@@ -19,8 +19,9 @@ The cases (docs/studies.md#validation):
   in a rigid rotation), as the L1 error sum |q - q_exact| / sum q_exact; its mass and bounds;
 - ``settling``: the droplets' mean velocity at the end against the air's plus the terminal slip
   (|g| / C_D)^(1 / beta) along g, where drag (2.10)-(2.11) balances gravity;
-- ``taylor_green``: the kinetic energy at the end over that of the first step against
-  exp(-2 nu (k_a^2 + k_b^2) (t - t_1)) (1 for the inviscid vortex);
+- ``taylor_green``, ``taylor_green_viscous``: the kinetic energy at the end over that of the first
+  step against exp(-2 nu (k_a^2 + k_b^2) (t - t_1)) (1 for the inviscid vortex; the viscous one has
+  free-slip walls, scene.walls);
 - ``blob``: the steam mass at ``BLOB_STEP`` against the saturation adjustment of the fields at t = 0
   (per cell: q_v0 - c = q_s(T_0 + Q c), solved by Newton's method), the largest water-budget error
   and the change of the liquid-water temperature sum(T) h^3 - Q m_droplets.
@@ -289,6 +290,19 @@ CASES: dict[str, Case] = {
                 taylor_green_energy,
                 0.05,
                 note="the velocity's first-order semi-Lagrangian self-advection at 128 cells per wavelength",
+            ),
+            Check("largest divergence after the projection", max_divergence, 1e-10, note="round-off"),
+        ],
+    ),
+    "taylor_green_viscous": Case(
+        "a viscous Taylor-Green vortex decays at exp(-2 nu k^2 t) between free-slip walls",
+        [
+            Check(
+                "E(t) / E(t_1) against exp(-2 nu k^2 (t - t_1))",
+                taylor_green_energy,
+                0.005,
+                rule="rel",
+                note="U = 0.01: the advection's dissipation ~1% of nu; the Laplacian's (k h)^2 / 12",
             ),
             Check("largest divergence after the projection", max_divergence, 1e-10, note="round-off"),
         ],
