@@ -297,6 +297,12 @@ def onset(ras=(1600.0, 1800.0), setup: Setup | None = None, refine: int = 1):
     pair, refined ``refine`` times by regula falsi.  Returns (rows [(Ra, sigma), ...] sorted, Ra_c)."""
     setup = setup or Setup()
     rows = {float(r): growth_rate(r, setup) for r in ras}
+    for _ in range(4):  # no sign change (a coarse layer, or a bracket too narrow): widen by 200 in Ra
+        pts = sorted(rows.items())
+        if pts[0][1] < 0.0 <= pts[-1][1]:
+            break
+        r = pts[0][0] - 200.0 if pts[0][1] >= 0.0 else pts[-1][0] + 200.0
+        rows[r] = growth_rate(r, setup)
     ra_c = math.nan
     for it in range(refine + 1):
         pts = sorted(rows.items())
@@ -428,6 +434,126 @@ def free_slip_discrete_growth_rate(Ra: float, setup: Setup) -> float:
     a = dt * Ra * Pr * cp * sk * sk / S
     M = np.array([[g_nu, g_nu * a], [g_k * dt * cp * g_nu, g_k * (1.0 + dt * cp * g_nu * a)]])
     return math.log(np.abs(np.linalg.eigvals(M)).max()) / dt
+
+
+# --- the scenes as validation cases (steamlab/studies/validation.py) ----------------------------------
+
+
+@dataclass(frozen=True)
+class Layer:
+    """The dimensionless numbers of a Rayleigh-Benard scene (a composed config with scene.plates)."""
+
+    Ra: float
+    Pr: float
+    k: float  # the box's wavenumber, 2 pi d / Lx
+    nz: int
+    walls: str  # the plates' condition, no_slip | free_slip
+    time_unit: float  # d^2 / kappa in the scene's time unit
+
+    @classmethod
+    def of(cls, cfg) -> Layer:
+        """From the scene: g alpha = k_b / T_a (B = k_b (T - T_a) / T_a, rho = 1), dT the plates'
+        difference, d the box's height, kappa = D_t, nu = scene.nu."""
+        sc, g = cfg.scene, cfg.grid
+        nx, _, nz = (int(n) for n in g.shape)
+        d, Lx = nz * float(g.h), nx * float(g.h)
+        dT = float(sc.plates.bottom.T) - float(sc.plates.top.T)
+        kappa, nu = float(sc.D_t), float(sc.nu)
+        if not (dT > 0 and kappa > 0 and nu > 0 and sc.walls.bottom == sc.walls.top):
+            raise ValueError(
+                "not a Rayleigh-Benard layer: needs plates hot below (dT > 0), D_t > 0, nu > 0, equal walls"
+            )
+        Ra = float(sc.k_b) / float(sc.T_a) / float(sc.rho) * dT * d**3 / (nu * kappa)
+        return cls(Ra, nu / kappa, 2.0 * math.pi * d / Lx, nz, str(sc.walls.bottom), d * d / kappa)
+
+
+def recorded_growth_rate(time, kinetic_energy, window=(0.25, 0.45), time_unit: float = 1.0) -> float:
+    """sigma (per ``time_unit``) as the least-squares slope of ln(E)/2 over ``window`` (in time_unit)."""
+    t = np.asarray(time, dtype=float) / time_unit
+    e = np.asarray(kinetic_energy, dtype=float)
+    sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    if sel.sum() < 3 or not np.all(e[sel] > 0):
+        raise ValueError(f"no positive kinetic energy to fit in the window {window} (t up to {t.max():.4g})")
+    return 0.5 * float(np.polyfit(t[sel], np.log(e[sel]), 1)[0])
+
+
+def _scene_sigma(run) -> tuple[float, Layer]:
+    d = run.diagnostics
+    layer = Layer.of(run.cfg)
+    t = np.asarray(d["time_model"] if "time_model" in d else d["time"])
+    return recorded_growth_rate(t, np.asarray(d["kinetic_energy"]), time_unit=layer.time_unit), layer
+
+
+def free_slip_case(run) -> tuple[float, float]:
+    """The scene's growth rate (diagnostics.nc, t in [0.25, 0.45] d^2 / kappa) against Rayleigh's exact one."""
+    sigma, layer = _scene_sigma(run)
+    if layer.walls != "free_slip":
+        raise ValueError(f"the scene's plates are {layer.walls}, not free_slip")
+    return sigma, free_slip_growth_rate(layer.Ra, layer.k, layer.Pr)
+
+
+def rigid_case_growth_rate(run) -> tuple[float, float]:
+    """The scene's growth rate against this module's (linearised advection) at the same grid, dt and Ra:
+    the scene's stepper (muscl's advection of the full T) is the study's layer."""
+    sigma, layer = _scene_sigma(run)
+    dt_factor = float(run.cfg.run.dt) / layer.time_unit * layer.nz**2 * max(layer.Pr, 1.0)
+    su = Setup(nz=layer.nz, Pr=layer.Pr, dt_factor=dt_factor)
+    return sigma, growth_rate(layer.Ra, su)
+
+
+ONSET_BRACKET = (1600.0, 1800.0)  # the Ra pair the rigid onset is interpolated from (then one regula falsi)
+
+
+def rigid_case_onset(run) -> tuple[float, float]:
+    """Ra_c by this module at the scene's nz and 3/4 of it (each dt -> 0, then Richardson in space)
+    against the neutral Ra of the scene's wavelength (:func:`neutral_curve`)."""
+    layer = Layer.of(run.cfg)
+    if layer.walls != "no_slip":
+        raise ValueError(f"the scene's plates are {layer.walls}, not no_slip")
+    n2 = layer.nz
+    n1 = (3 * n2) // 4
+    su = Setup(nz=n2, Pr=layer.Pr)
+    _, rc = onset_space_extrapolated((n1, n2), ONSET_BRACKET, su)
+    return rc, neutral_curve(layer.k)
+
+
+def validation_cases() -> dict:
+    """The Rayleigh-Benard entries of :data:`steamlab.studies.validation.CASES` (conf/validation/NAME.yaml)."""
+    from steamlab.studies.validation import Case, Check
+
+    return {
+        "rayleigh_benard_free": Case(
+            "Rayleigh-Benard between free-slip plates: the growth rate against Rayleigh's (1916) exact relation",
+            [
+                Check(
+                    "growth rate sigma (kappa/d^2) against the exact dispersion relation",
+                    free_slip_case,
+                    0.02,
+                    rule="rel",
+                    note="nz = 16, dt = 0.05 h^2 (measured -0.60 %; the linearised study -1.58 %)",
+                )
+            ],
+        ),
+        "rayleigh_benard_rigid": Case(
+            "Rayleigh-Benard between rigid plates: the onset against the neutral Ra of the box's wavelength",
+            [
+                Check(
+                    "Ra_c (nz and 3/4 nz, dt -> 0, Richardson in space) against the neutral curve",
+                    rigid_case_onset,
+                    0.01,
+                    rule="rel",
+                    note="measured -0.14 % from nz = 12, 16",
+                ),
+                Check(
+                    "the scene's growth rate against the study's at its grid and Ra",
+                    rigid_case_growth_rate,
+                    0.01,
+                    rule="rel",
+                    note="muscl's advection of the full T against the linearised one (measured 0.19 %)",
+                ),
+            ],
+        ),
+    }
 
 
 def main(argv=None) -> int:

@@ -213,3 +213,52 @@ def test_the_scene_run_by_the_stepper_is_the_study_bit_for_bit(compose, walls):
     for k in ("T", "u", "v", "w"):
         assert np.array_equal(getattr(s, k), getattr(rb.state, k)), k
     assert np.abs(s.w).max() > 1e-6  # the perturbation moved the air
+
+
+# --- the validation cases (conf/validation/rayleigh_benard_*.yaml) ----------------------------------
+
+
+def _scene_record(compose, name, steps):
+    """The scene of validation case ``name`` at nz = 8 run by the stepper: its config and E(t)."""
+    from types import SimpleNamespace
+
+    from steamlab.core.build import build_run
+    from steamlab.kernels.reductions import kinetic_energy
+
+    cfg = compose([f"+validation={name}", "grid.shape=[16,1,8]", "grid.h=0.125", "run.dt=7.8125e-4"])
+    run = build_run(cfg)
+    st, s, g = run.stepper, run.state, run.grid
+    st.initialise()
+    dt = float(cfg.run.dt)
+    t, e = np.arange(1, steps + 1) * dt, np.zeros(steps)
+    for n in range(steps):
+        st.step(dt)
+        e[n] = kinetic_energy(s.u, s.v, s.w, g.cell_volume)
+    return SimpleNamespace(cfg=cfg, diagnostics={"time_model": t, "kinetic_energy": e})
+
+
+def test_the_validation_cases_measure_the_scenes(compose):
+    from steamlab.studies.rayleigh_benard import Layer, validation_cases
+
+    cases = validation_cases()
+    for name in ("rayleigh_benard_free", "rayleigh_benard_rigid"):
+        full = compose([f"+validation={name}"])
+        layer = Layer.of(full)
+        assert (layer.nz, layer.k, layer.Pr, layer.time_unit) == (16, math.pi, 1.0, 1.0)
+        assert full.run.steps * full.run.dt == pytest.approx(0.45) and full.case.name == name
+    assert Layer.of(compose(["+validation=rayleigh_benard_free"])).Ra == pytest.approx(2000.0)
+    assert Layer.of(compose(["+validation=rayleigh_benard_rigid"])).Ra == pytest.approx(1800.0)
+    # at nz = 8 (the cases run at 16): measured free-slip -2.11 % (the scene's muscl advection), the
+    # rigid onset from nz = 6 and 8 and the scene's growth rate against the study's
+    free = _scene_record(compose, "rayleigh_benard_free", 576)
+    (check,) = cases["rayleigh_benard_free"].checks
+    m, a = check.measure(free)
+    assert a == pytest.approx(free_slip_growth_rate(2000.0)) and abs(m / a - 1.0) < 0.03, (m, a)
+    rigid = _scene_record(compose, "rayleigh_benard_rigid", 576)
+    onset_check, sigma_check = cases["rayleigh_benard_rigid"].checks
+    m, a = sigma_check.measure(rigid)
+    # measured 1.415 against 1.239 at nz = 8; 0.8547 against 0.8563 at nz = 16 (the case's grid): the
+    # scene's muscl advection of the full T tends to the study's linearised advection with h
+    assert 0.0 < m - a < 0.25, (m, a)
+    m, a = onset_check.measure(rigid)
+    assert a == pytest.approx(neutral_curve(math.pi)) and abs(m / a - 1.0) < 0.03, (m, a)
