@@ -6,7 +6,10 @@
 #             (droplets at the drag law's terminal velocity in a held uniform wind), taylor_green (an
 #             inviscid Taylor-Green vortex keeps its kinetic energy), taylor_green_viscous (it decays
 #             at exp(-2 nu k^2 t) between free-slip walls), blob (a supersaturated blob
-#             condenses to its saturation-adjusted state in a closed box, water and heat kept).
+#             condenses to its saturation-adjusted state in a closed box, water and heat kept),
+#             rayleigh_benard_free (the growth rate between free-slip plates against Rayleigh's exact
+#             relation) and rayleigh_benard_rigid (the onset between rigid plates against the neutral
+#             curve; checks in steamlab/studies/rayleigh_benard.py validation_cases).
 #             Another case is a conf/validation/NAME.yaml with case.name NAME, an entry in
 #             steamlab/studies/validation.py CASES, and its name added to the sweep below.
 # Hypothesis: each measured value is within its stated tolerance of the analytic one.
@@ -27,4 +30,4 @@ hydra:
     dir: multirun/validation/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      +validation: zalesak,settling,taylor_green,taylor_green_viscous,blob
+      +validation: zalesak,settling,taylor_green,taylor_green_viscous,blob,rayleigh_benard_free,rayleigh_benard_rigid

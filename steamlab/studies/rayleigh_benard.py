@@ -549,7 +549,7 @@ def validation_cases() -> dict:
                     rigid_case_growth_rate,
                     0.01,
                     rule="rel",
-                    note="muscl's advection of the full T against the linearised one (measured 0.19 %)",
+                    note="muscl's advection of the full T against the linearised one (measured -0.18 %)",
                 ),
             ],
         ),

@@ -408,3 +408,9 @@ def validation_collect(table, ds, jobs, sweep_dir):
         ok = dict(zip(table["job"], table["passed"]))
         ds = ds.assign_coords(passed=("run", np.array([bool(ok.get(str(r), False)) for r in ds["run"].values])))
     return table, ds, validation_report(rows, runs)
+
+
+# cases measured by their own modules (imported here, so before any collection)
+from steamlab.studies.rayleigh_benard import validation_cases as _rayleigh_benard_cases  # noqa: E402
+
+CASES.update(_rayleigh_benard_cases())  # rayleigh_benard_free, rayleigh_benard_rigid (docs/numerics.md#rayleigh-benard)
