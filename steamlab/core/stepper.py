@@ -167,9 +167,10 @@ class Stepper:
         check_dt = getattr(self.diffusion, "check_dt", None)
         if check_dt is None:
             return
+        plates = {"temperature (scene.D_t)": self.T_bc, "vapour (scene.D_0 x T)": self.qv_bc}
         for what, d_max in self.diffusion_maxima().items():
-            try:
-                check_dt(dt, d_max, self.grid.h)
+            try:  # a plate (scene.plates) changes the scalar's stencil, so its limit: passed only then
+                check_dt(dt, d_max, self.grid.h, **({"bc": plates[what]} if plates.get(what) is not None else {}))
             except ValueError as exc:
                 raise ValueError(f"{exc} [diffusion of {what}]") from None
 

@@ -150,6 +150,7 @@ class Explicit:
             self._scratch[grid.shape] = grid.zeros("c")
         self._rules = RulesCache()
         self.solids = solids
+        self._grid = grid
 
     def substeps(self, dt: float, d_max: float, h: float, weight: float = 6.0) -> int:
         """Number of sub-steps for dt by the rule above; raises DiffusionStabilityError."""
@@ -173,11 +174,15 @@ class Explicit:
             )
         return n_sub
 
-    def check_dt(self, dt: float, d_max: float, h: float) -> None:
+    def check_dt(self, dt: float, d_max: float, h: float, bc: Boundary | None = None) -> None:
         """Raise DiffusionStabilityError now if a step of dt with coefficients up to d_max would
-        (the build-time check of :meth:`steamlab.core.stepper.Stepper.check`)."""
+        (the build-time check of :meth:`steamlab.core.stepper.Stepper.check`); ``bc``: the cell
+        array's conditions when not the default (Dirichlet plates raise the stencil weight)."""
         if dt > 0.0 and d_max > 0.0:
-            self.substeps(dt, d_max, h)
+            weight = 6.0
+            if bc is not None and self._grid is not None:
+                weight = max(6.0, self._rules.get(self._grid, bc, "c", self._grid.shape).weight)
+            self.substeps(dt, d_max, h, weight)
 
     def _buffer(self, q: np.ndarray) -> np.ndarray:
         b = self._scratch.get(q.shape)

@@ -634,3 +634,17 @@ def test_bad_walls_and_plates_are_refused_by_name(compose, overrides, message):
 
     with pytest.raises(ConfigError, match=re.escape(message)):
         build_run(compose(CLOSED + ["scene.D_t=0.1", "scene.D_0=0.1"] + overrides))
+
+
+def test_a_plate_tightens_the_explicit_limit_and_the_build_refuses_it_before_any_work(compose):
+    """dt D_t / h^2 = 0.14: 6 x 0.14 = 0.84 is inside forward Euler's 0.9 without plates, but a Dirichlet
+    plate raises the stencil weight to 7 (0.98): with diffusion.substep=false the build refuses it."""
+    from steamlab.core.build import build_run
+
+    base = CLOSED + ["grid.sides=periodic", "grid.top=wall", "scene.D_t=1.4", "run.dt=0.1", "diffusion.substep=false"]
+    build_run(compose(base))  # no plate: one step is inside the limit
+    with pytest.raises(ValueError, match=r"h\^2/\(7 D_max\).*diffusion of temperature"):
+        build_run(compose(base + ["scene.plates.top.T=0.5"]))
+    run = build_run(compose(base[:-1] + ["scene.plates.top.T=0.5"]))  # sub-stepping on: two sub-steps
+    run.stepper.initialise()
+    assert run.stepper.step(0.1).diffusion_substeps == 2
