@@ -32,8 +32,9 @@
 #   removes it), so
 # - the water is a round pool (radius 0.3 of the box) on a dry floor: its plume mixes the air;
 # - qv_bottom follows T_bottom (saturated at every swept T_w), qv_ambient follows T_a and RH;
-# - particle_mass 1e-11 kg (about 19 droplets of 5 um per parcel, the scene has 1e-9): the 1e-5
-#   threshold is then at least 6 parcels per half-window (30 C water), not 0.06, so the stochastic spawning
+# - particle_mass 1e-12 kg (about 2 droplets of 5 um per parcel, the scene has 1e-9): the 1e-5
+#   threshold is then at least 30 parcels per half-window (30 C water at 70% RH gives the least
+#   vapour), not 0.03, so the stochastic spawning
 #   of parcels (docs/model.md#particle-mass) cannot decide the onset.
 # - a 16 cm box of 1 cm cells (16^3) for 300 steps of 10 ms: the plume reaches the top in about
 #   1 s, the first 100 steps are the transient.
@@ -56,7 +57,7 @@ scene:
   qv_bottom: ${steamlab.saturation:${scene.T_bottom}}
   T_a: ${steamlab.fog_room:${scene.T_bottom},${steam_fog.rh},${steam_fog.offset}}
   qv_ambient: ${steamlab.humid:${scene.T_a},${steam_fog.rh}}
-  particle_mass: 1.0e-11
+  particle_mass: 1.0e-12
   water:
     shape: cylinder
     centre: [0.5, 0.5]
