@@ -55,8 +55,9 @@ output:
 scene:
   T_bottom_noise: 0.0
   qv_bottom: ${steamlab.saturation:${scene.T_bottom}}
-  T_a: ${steamlab.fog_room:${scene.T_bottom},${steam_fog.rh},${steam_fog.offset}}
-  qv_ambient: ${steamlab.humid:${scene.T_a},${steam_fog.rh}}
+  # the study's keys steam_fog.rh and steam_fog.offset come from the sweep (missing: fog_room says so)
+  T_a: ${steamlab.fog_room:${scene.T_bottom},${oc.select:steam_fog.rh,missing},${oc.select:steam_fog.offset,missing}}
+  qv_ambient: ${steamlab.humid:${scene.T_a},${oc.select:steam_fog.rh,missing}}
   particle_mass: 1.0e-12
   water:
     shape: cylinder

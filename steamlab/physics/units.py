@@ -77,6 +77,12 @@ def fog_room(T_w: float, rh: float, offset: float) -> float:
     saturated air at T_w kelvin, for room air at relative humidity rh (Buck's law)."""
     from steamlab.physics.saturation import mixing_line_onset
 
+    for key, v in (("steam_fog.rh", rh), ("steam_fog.offset", offset)):
+        if v is None or v == "missing":  # ${oc.select:steam_fog.rh,missing} in experiments/steam_fog.yaml
+            raise ValueError(
+                f"{key} is not set: the steam_fog study sweeps it; for one run give +steam_fog.rh=RH "
+                "(the room's relative humidity, in [0, 1)) and +steam_fog.offset=K (kelvin past the onset)"
+            )
     if not 0.0 <= float(rh) < 1.0:
         raise ValueError(f"steamlab.fog_room: the room's relative humidity must be in [0, 1), got {rh!r}")
     return float(T_w) - (mixing_line_onset(float(T_w), saturation(T_w), float(rh), law=1) + float(offset))

@@ -60,6 +60,8 @@ def test_fog_room_resolver_and_composed_study(compose):
     assert fog_room(323.15, 0.3, 1.5) == pytest.approx(323.15 - on - 1.5, abs=1e-9)
     with pytest.raises(ValueError, match="relative humidity"):
         fog_room(323.15, 1.2, 0.0)
+    with pytest.raises(ValueError, match="steam_fog.offset is not set"):
+        fog_room(323.15, 0.3, "missing")  # a single run of the study without its swept keys
     cfg = compose(["+experiment=steam_fog", "scene.T_bottom=323.15", "+steam_fog.rh=0.3", "+steam_fog.offset=-0.5"])
     s = cfg.scene
     assert cfg.study == "steam_fog" and s.saturation == "buck" and s.T_bottom_noise == 0.0
