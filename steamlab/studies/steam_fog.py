@@ -76,7 +76,8 @@ def window_fractions(condensed, emitted, transient_share: float = TRANSIENT_SHAR
     """
     c = np.asarray(condensed, dtype=float)
     e = np.asarray(emitted, dtype=float)
-    n = int(np.flatnonzero(np.isfinite(c) & np.isfinite(e)).max() + 1) if np.isfinite(c).any() else 0
+    done = np.flatnonzero(np.isfinite(c) & np.isfinite(e))
+    n = int(done.max() + 1) if done.size else 0
     start = int(math.ceil(transient_share * n))
     if n - start < 2:
         return math.nan, math.nan, math.nan
@@ -116,8 +117,8 @@ def passes(predicted: float, bracket: dict, tol: float = PASS_K) -> bool:
     )
 
 
-def _resolved_scene(job) -> dict | None:
-    """The run's resolved config (provenance ``config_yaml`` of its diagnostics.nc), its scene and top."""
+def _resolved_config(job) -> dict | None:
+    """The run's resolved config: the provenance ``config_yaml`` of its diagnostics.nc."""
     import yaml
 
     path = Path(job.path) / "diagnostics.nc"
@@ -128,8 +129,7 @@ def _resolved_scene(job) -> dict | None:
             text = d.attrs.get("config_yaml", "")
     except Exception:  # an unreadable file: the job is reported without a value
         return None
-    cfg = yaml.safe_load(text) or {}
-    return cfg
+    return yaml.safe_load(text) or {}
 
 
 def _run_row(job, ds: xr.Dataset) -> dict:
@@ -137,7 +137,7 @@ def _run_row(job, ds: xr.Dataset) -> dict:
 
     row = {k: math.nan for k in RUN_COLUMNS}
     row["steam"] = False
-    cfg = _resolved_scene(job)
+    cfg = _resolved_config(job)
     if not cfg or job.name not in ds["run"].values:
         return row
     sc = cfg["scene"]
