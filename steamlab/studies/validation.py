@@ -45,14 +45,18 @@ class Check:
 
     name: str
     measure: Callable[[CaseRun], tuple[float, float]]
-    tol: float
+    tol: float | Callable[[CaseRun], float]  # or a function of the job (a tolerance per scheme)
     rule: str = "abs"  # abs: |m - a| <= tol; rel: |m - a| <= tol |a|
     note: str = ""  # where the tolerance comes from
 
-    def passed(self, measured: float, analytic: float) -> bool:
+    def tolerance(self, run: CaseRun) -> float:
+        return float(self.tol(run) if callable(self.tol) else self.tol)
+
+    def passed(self, measured: float, analytic: float, tol: float | None = None) -> bool:
         if not (math.isfinite(measured) and math.isfinite(analytic)):
             return False
-        bound = self.tol * abs(analytic) if self.rule == "rel" else self.tol
+        tol = self.tol if tol is None else tol
+        bound = tol * abs(analytic) if self.rule == "rel" else tol
         return abs(measured - analytic) <= bound
 
 
@@ -198,6 +202,14 @@ def taylor_green_energy(run: CaseRun) -> tuple[float, float]:
     return float(ke[-1] / ke[0]), math.exp(-2.0 * nu * k2 * float(t[-1] - t[0]))
 
 
+def velocity_advection_tolerance(run: CaseRun) -> float:
+    """The Taylor-Green tolerance of the run's velocity advection: first-order semi-Lagrangian (every
+    plugin's before advection.velocity) or a second-order scheme."""
+    adv = run.cfg.get("advection") or {}
+    first_order = adv.get("velocity", "semi_lagrangian") == "semi_lagrangian"
+    return 0.05 if first_order else 0.002
+
+
 def max_divergence(run: CaseRun) -> tuple[float, float]:
     """The largest |div v| after the projection over the run."""
     return float(np.nanmax(run.diagnostics["divergence_max"].values)), 0.0
@@ -288,8 +300,9 @@ CASES: dict[str, Case] = {
             Check(
                 "E(t) / E(t_1), kinetic energy kept",
                 taylor_green_energy,
-                0.05,
-                note="the velocity's first-order semi-Lagrangian self-advection at 128 cells per wavelength",
+                velocity_advection_tolerance,
+                note="at 128 cells per wavelength: 0.05 for the first-order semi-Lagrangian velocity advection "
+                "(measured 2.1% lost), 0.002 for a second-order advection.velocity",
             ),
             Check("largest divergence after the projection", max_divergence, 1e-10, note="round-off"),
         ],
@@ -344,12 +357,13 @@ def case_rows(run: CaseRun) -> list[dict]:
         ]
     rows = []
     for c in CASES[run.case].checks:
-        row = dict(base, check=c.name, tol=c.tol, rule=c.rule, note=c.note, error="")
+        row = dict(base, check=c.name, tol=math.nan, rule=c.rule, note=c.note, error="")
         try:
+            row["tol"] = tol = c.tolerance(run)
             if run.job.status != "completed":
                 raise RuntimeError(f"the job is {run.job.status}: {run.job.error}")
             m, a = c.measure(run)
-            row.update(measured=m, analytic=a, passed=c.passed(m, a))
+            row.update(measured=m, analytic=a, passed=c.passed(m, a, tol))
         except Exception as exc:  # noqa: BLE001  (reported in the row, never hidden)
             row.update(measured=math.nan, analytic=math.nan, passed=False, error=f"{type(exc).__name__}: {exc}")
         rows.append(row)
