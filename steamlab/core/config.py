@@ -397,6 +397,7 @@ def validate(cfg) -> None:
     else:
         _need(Tmin + s.S_s > 0, "scene.S_s", s.S_s, "T + S_s must stay > 0 for the saturation formula (2.9)")
 
+
 SCALAR_SHAPES = ("none", "blob", "zalesak", "netcdf")
 VELOCITY_SHAPES = ("none", "taylor_green", "rotation", "uniform", "netcdf")
 PLANES = ("xz", "xy", "yz")
