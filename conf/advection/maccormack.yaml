@@ -4,3 +4,5 @@ defaults:
   - _self_
 name: maccormack
 backtrace: rk2
+velocity: maccormack  # the velocity's self-advection: semi_lagrangian | maccormack | bfecc
+velocity_pressure: arrival  # the pressure along its path: arrival | trapezoidal (second order in time)

@@ -5,3 +5,5 @@ defaults:
 name: muscl
 cfl: 0.5
 max_substeps: 64
+velocity: semi_lagrangian  # the velocity's self-advection (muscl: RK2 back-trace): semi_lagrangian | maccormack | bfecc
+velocity_pressure: arrival  # the pressure along its path: arrival | trapezoidal (second order in time)

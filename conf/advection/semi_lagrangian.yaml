@@ -5,3 +5,5 @@ defaults:
 name: semi_lagrangian
 interpolation: linear
 backtrace: rk2
+velocity: semi_lagrangian  # the velocity's self-advection: semi_lagrangian | maccormack | bfecc
+velocity_pressure: arrival  # the pressure along its path: arrival | trapezoidal (second order in time)

@@ -14,6 +14,8 @@ from steamlab.core.registry import register
 class BfeccParams:
     name: str = "bfecc"
     backtrace: str = "rk2"
+    velocity: str = "bfecc"  # the velocity's self-advection: semi_lagrangian | maccormack | bfecc
+    velocity_pressure: str = "arrival"  # the pressure along the velocity's path: arrival | trapezoidal
 
 
 @register("advection", "bfecc", BfeccParams)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from steamlab.advection.semi_lagrangian import BACKTRACES, check_array
+from steamlab.advection.velocity import VelocityAdvection
 from steamlab.core.protocols import EVERY_BOX
-from steamlab.kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, limit_to_departure
+from steamlab.kernels.backtrace import OFF_C, advect_linear, limit_to_departure
 from steamlab.kernels.interp import periodic_mask
 
 
@@ -19,7 +20,8 @@ class CorrectedScheme:
     """Base: ``_step(q, off, u, v, w, s, box, out)`` is the scheme; this class does checks and buffers.
 
     ``box`` = (nx, ny, nz, per, opn, inflow): the domain in cells, the periodic-axes mask and
-    the open-side inflow (kernels/backtrace.py).
+    the open-side inflow (kernels/backtrace.py).  The velocity goes by ``velocity`` and
+    ``velocity_pressure`` (:mod:`steamlab.advection.velocity`); the scheme's own by default.
     """
 
     revert = 1
@@ -37,6 +39,8 @@ class CorrectedScheme:
         if grid is not None:
             for shp in (grid.shape, grid.shape_u, grid.shape_v, grid.shape_w):
                 self._buffers(shp)
+        self._velocity = VelocityAdvection(self, params, grid=grid, dtype=dtype, **context)
+        self.uses_pressure = self._velocity.trapezoidal  # the stepper then passes the previous pressure
 
     def _buffers(self, shape):
         if shape not in self._scratch:
@@ -106,11 +110,10 @@ class CorrectedScheme:
         check_array("out", out, grid.shape, q, u, v, w)
         self._run(grid, q, OFF_C, u, v, w, dt, out, inflow)
 
-    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
-        """Self-advection of the MAC velocity: each component by the velocity at the start of the step."""
+    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w, pressure=None, rho=1.0) -> None:
+        """Self-advection of the MAC velocity, each component by the velocity at the start of the step,
+        by ``advection.velocity``; ``pressure``, ``rho``: the previous step's p for the trapezoidal rule."""
         check_array("out_u", out_u, grid.shape_u, u, v, w)
         check_array("out_v", out_v, grid.shape_v, u, v, w)
         check_array("out_w", out_w, grid.shape_w, u, v, w)
-        self._run(grid, u, OFF_U, u, v, w, dt, out_u)
-        self._run(grid, v, OFF_V, u, v, w, dt, out_v)
-        self._run(grid, w, OFF_W, u, v, w, dt, out_w)
+        self._velocity.advect(grid, u, v, w, dt, out_u, out_v, out_w, pressure, rho)

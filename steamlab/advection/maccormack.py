@@ -14,6 +14,8 @@ from steamlab.core.registry import register
 class MacCormackParams:
     name: str = "maccormack"
     backtrace: str = "rk2"
+    velocity: str = "maccormack"  # the velocity's self-advection: semi_lagrangian | maccormack | bfecc
+    velocity_pressure: str = "arrival"  # the pressure along the velocity's path: arrival | trapezoidal
 
 
 @register("advection", "maccormack", MacCormackParams)

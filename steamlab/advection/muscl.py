@@ -2,15 +2,17 @@
 
 Cell-centred q is updated by the net flux through its faces, F = u_f q_f, with q_f
 the upwind value of a MUSCL reconstruction limited by van Leer's limiter (no new
-extrema in 1-D, TVD), integrated by SSP-RK2 (Heun).  Wall faces carry no flux; across
-a periodic side the stencil wraps (the seam face's flux leaves one cell and enters the
-other); at an open side or top the outflow takes the boundary cell's value and inflow
-brings the same value (zero gradient, as the semi-Lagrangian clip does).  Sum(q) h^3
+extrema in 1-D, TVD), integrated by SSP-RK2 (Heun).  Wall faces (the sides, the bottom and
+a wall top) carry no flux, whatever velocity they are given; across a periodic side the
+stencil wraps (the seam face's flux leaves one cell and enters the other); at an open side
+or top the outflow takes the boundary cell's value and inflow brings the same value (zero
+gradient, as the semi-Lagrangian clip does).  Sum(q) h^3
 therefore changes only by what crosses open boundaries.  Stability needs a CFL number (sum over axes of |u| dt / h)
 of at most ``cfl``; a larger step is split into n = ceil(CFL / cfl) equal sub-steps
 (the rule), at most ``max_substeps``, else the step is refused with a message.
 The velocity's self-advection is not conservative by nature of the MAC staggering;
-this plugin hands it to linear semi-Lagrangian.
+this plugin hands it to ``velocity`` (linear semi-Lagrangian with the RK2 back-trace by
+default; :mod:`steamlab.advection.velocity`).
 """
 
 from __future__ import annotations
@@ -22,10 +24,9 @@ import numpy as np
 from numba import prange
 
 from steamlab.advection.semi_lagrangian import check_array
+from steamlab.advection.velocity import VelocityAdvection
 from steamlab.core.protocols import ALL_SIDES, ALL_TOPS, Capabilities
 from steamlab.core.registry import register
-from steamlab.kernels.backtrace import OFF_U, OFF_V, OFF_W, advect_linear
-from steamlab.kernels.interp import periodic_mask
 from steamlab.kernels.jit import jit
 
 
@@ -34,6 +35,8 @@ class MusclParams:
     name: str = "muscl"
     cfl: float = 0.5  # sub-step CFL bound (sum over axes of |u| dt / h)
     max_substeps: int = 64
+    velocity: str = "semi_lagrangian"  # the velocity's self-advection (RK2): semi_lagrangian | maccormack | bfecc
+    velocity_pressure: str = "arrival"  # the pressure along the velocity's path: arrival | trapezoidal
 
 
 @jit(inline="always")
@@ -61,12 +64,12 @@ def _ix(a, n, periodic):
 
 
 @jit(parallel=True)
-def _fluxes(q, u, v, w, bx, by, opn, inflow, fx, fy, fz):
+def _fluxes(q, u, v, w, bx, by, bt, opn, inflow, fx, fy, fz):
     """Face fluxes (velocity x upwind-MUSCL face value) of q on every x, y and z face, each
-    computed once; boundaries by kind (``bx``, ``by`` side codes): wall faces carry none,
-    periodic stencils wrap, open faces take the boundary cell's value (or, with ``opn``, the
-    ``inflow`` where air enters); the bottom carries none; the open top takes the top cell's
-    value both ways."""
+    computed once; boundaries by kind (``bx``, ``by`` side codes, ``bt`` the top's): wall faces
+    carry none, periodic stencils wrap, open faces take the boundary cell's value (or, with
+    ``opn``, the ``inflow`` where air enters); the bottom and a wall top carry none; the open
+    top takes the top cell's value both ways."""
     nz, ny, nx = q.shape
     px = bx == 1
     py = by == 1
@@ -113,11 +116,11 @@ def _fluxes(q, u, v, w, bx, by, opn, inflow, fx, fy, fz):
                         qf = 0.0
                         vel = 0.0
                     fy[k, f, i] = vel * qf
-        f = k  # z faces: the bottom carries nothing; the open top takes the top cell's value
+        f = k  # z faces: the bottom and a wall top carry nothing; the open top takes the top cell's value
         for j in range(ny):
             for i in range(nx):
                 vel = w[f, j, i]
-                if f == 0:
+                if f == 0 or (f == nz and bt == 0):
                     qf = 0.0
                     vel = 0.0
                 elif f == nz:
@@ -194,6 +197,8 @@ class Muscl:
         self.dtype = dtype
         if grid is not None:
             self._alloc(grid.shape)
+        self._velocity = VelocityAdvection(self, params, grid=grid, dtype=dtype, **context)
+        self.uses_pressure = self._velocity.trapezoidal  # the stepper then passes the previous pressure
 
     def _alloc(self, shape) -> None:
         self._shape = shape
@@ -234,27 +239,24 @@ class Muscl:
         n = self.substeps(grid, u, v, w, dt)
         h = dt / n
         inv_h = 1.0 / grid.h
-        bx, by, _bt = grid.codes
+        bx, by, bt = grid.codes
         opn = inflow is not None and bx == 2
         inflow_v = float(inflow) if opn else 0.0
         self.cur[...] = q
         src = q
         for m in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
             fx, fy, fz = self.fx, self.fy, self.fz
-            _fluxes(src, u, v, w, bx, by, opn, inflow_v, fx, fy, fz)
+            _fluxes(src, u, v, w, bx, by, bt, opn, inflow_v, fx, fy, fz)
             _update(src, src, fx, fy, fz, inv_h, 1.0, 0.0, h, self.q1)
             dst = out if m == n - 1 else (self.cur if src is not self.cur else out)
-            _fluxes(self.q1, u, v, w, bx, by, opn, inflow_v, fx, fy, fz)
+            _fluxes(self.q1, u, v, w, bx, by, bt, opn, inflow_v, fx, fy, fz)
             _update(src, self.q1, fx, fy, fz, inv_h, 0.5, 0.5, 0.5 * h, dst)
             src = dst
 
-    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
-        """Linear semi-Lagrangian (RK2 back-trace) for the staggered velocity."""
+    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w, pressure=None, rho=1.0) -> None:
+        """The staggered velocity by ``advection.velocity`` (RK2 back-trace; default linear
+        semi-Lagrangian); ``pressure``, ``rho``: the previous step's p for the trapezoidal rule."""
         check_array("out_u", out_u, grid.shape_u, u, v, w)
         check_array("out_v", out_v, grid.shape_v, u, v, w)
         check_array("out_w", out_w, grid.shape_w, u, v, w)
-        s = float(dt) / grid.h
-        box = (float(grid.nx), float(grid.ny), float(grid.nz))
-        per = periodic_mask(grid.codes)
-        for q, off, out in ((u, OFF_U, out_u), (v, OFF_V, out_v), (w, OFF_W, out_w)):
-            advect_linear(q, off[0], off[1], off[2], u, v, w, s, box[0], box[1], box[2], 1, out, per)
+        self._velocity.advect(grid, u, v, w, dt, out_u, out_v, out_w, pressure, rho)

@@ -15,12 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from steamlab.advection.velocity import VelocityAdvection
 from steamlab.core.protocols import EVERY_BOX
 from steamlab.core.registry import register
 from steamlab.kernels.backtrace import OFF_C as _OFF_C
-from steamlab.kernels.backtrace import OFF_U as _OFF_U
-from steamlab.kernels.backtrace import OFF_V as _OFF_V
-from steamlab.kernels.backtrace import OFF_W as _OFF_W
 from steamlab.kernels.backtrace import advect_cubic as _advect_cubic
 from steamlab.kernels.backtrace import advect_linear as _advect_linear
 from steamlab.kernels.interp import periodic_mask
@@ -34,6 +32,8 @@ class SemiLagrangianParams:
     name: str = "semi_lagrangian"
     interpolation: str = "linear"
     backtrace: str = "rk2"
+    velocity: str = "semi_lagrangian"  # the velocity's self-advection: semi_lagrangian | maccormack | bfecc
+    velocity_pressure: str = "arrival"  # the pressure along the velocity's path: arrival | trapezoidal
 
 
 def check_array(name: str, a: np.ndarray, shape: tuple[int, int, int], *inputs: np.ndarray) -> None:
@@ -51,7 +51,8 @@ class SemiLagrangian:
     The departure point of a sample at x is x - dt U(x) (euler) or x - dt U(x - dt U(x) / 2)
     (rk2, midpoint), U the trilinear air velocity; it is clipped to the domain box, or
     wrapped across periodic sides.  Both interpolations are bounded by the input's
-    extrema (no new extrema).
+    extrema (no new extrema).  The velocity goes by ``velocity`` and ``velocity_pressure``
+    (:mod:`steamlab.advection.velocity`).
     """
 
     CAPABILITIES = EVERY_BOX
@@ -69,6 +70,8 @@ class SemiLagrangian:
         self.params = params
         self._kernel = _advect_cubic if params.interpolation == "monotone_cubic" else _advect_linear
         self._rk2 = int(params.backtrace == "rk2")
+        self._velocity = VelocityAdvection(self, params, **context)
+        self.uses_pressure = self._velocity.trapezoidal  # the stepper then passes the previous pressure
 
     def _run(self, grid, q, off, u, v, w, dt, out, inflow=None) -> None:
         opn = int(inflow is not None and grid.sides == "open")
@@ -104,12 +107,11 @@ class SemiLagrangian:
         check_array("out", out, grid.shape, q, u, v, w)
         self._run(grid, q, _OFF_C, u, v, w, dt, out, inflow)
 
-    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w) -> None:
-        """Self-advection of the MAC velocity over dt: each component back-traced from its own faces."""
+    def advect_velocity(self, grid, u, v, w, dt, out_u, out_v, out_w, pressure=None, rho=1.0) -> None:
+        """Self-advection of the MAC velocity over dt, each component from its own faces, by
+        ``advection.velocity``; ``pressure``, ``rho``: the previous step's p for the trapezoidal rule."""
         self._check_velocity(grid, u, v, w)
         check_array("out_u", out_u, grid.shape_u, u, v, w)
         check_array("out_v", out_v, grid.shape_v, u, v, w)
         check_array("out_w", out_w, grid.shape_w, u, v, w)
-        self._run(grid, u, _OFF_U, u, v, w, dt, out_u)
-        self._run(grid, v, _OFF_V, u, v, w, dt, out_v)
-        self._run(grid, w, _OFF_W, u, v, w, dt, out_w)
+        self._velocity.advect(grid, u, v, w, dt, out_u, out_v, out_w, pressure, rho)

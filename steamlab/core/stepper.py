@@ -119,6 +119,8 @@ class Stepper:
         open_sides = grid.sides == "open"
         self.open_box = open_sides or grid.top == "open"
         self.conservative = capabilities(advection).conservative
+        # advection.velocity_pressure=trapezoidal: the velocity's advection takes the previous step's pressure
+        self.velocity_pressure = bool(getattr(self.advection, "uses_pressure", False))
         self.inflow_T = {"inflow": float(scene.T_a)} if open_sides else {}
         self.inflow_qv = {"inflow": float(scene.qv_ambient)} if open_sides else {}
         self.particles = bool(terms.particles)
@@ -207,7 +209,10 @@ class Stepper:
 
         for f in self.forces:
             f.apply(s, dt)
-        self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
+        if self.velocity_pressure:  # half the pressure force at the departure (docs/numerics.md#velocity-advection)
+            self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b, pressure=s.p, rho=self.scene.rho)
+        else:
+            self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
         s.swap_velocity()
         if self.nu > 0.0:  # viscosity by the run's diffusion plugin: no-slip walls, periodic wrap, open zero-gradient
             for c in "uvw":
