@@ -89,7 +89,9 @@ class Advector(Protocol):
         ``inflow``: the value entering through open sides (None: zero gradient)."""
 
     def advect_velocity(self, grid, u, v, w, dt: float, out_u, out_v, out_w) -> None:
-        """Self-advection of the MAC velocity over dt into (out_u, out_v, out_w)."""
+        """Self-advection of the MAC velocity over dt into (out_u, out_v, out_w).  A plugin whose
+        attribute ``uses_pressure`` is true also takes ``pressure=`` (the previous step's p) and
+        ``rho=`` (steamlab/advection/velocity.py)."""
 
 
 @runtime_checkable
