@@ -15,7 +15,8 @@ each path, which loses energy at the relative rate dt k^2 U^2 / 2 per unit time 
 scheme: first order.  ``trapezoidal`` takes half of it from the previous step's pressure at the
 departure point, and the second-order schemes become second order.
 ``python tests/convergence/test_taylor_green.py`` prints the table of
-docs/numerics.md#velocity-advection (with 256 cells as well).
+docs/numerics.md#velocity-advection (with 256 cells as well); with ``translating`` the error of
+the vortex carried along x (:func:`translating_error`).
 """
 
 from __future__ import annotations
@@ -202,5 +203,39 @@ def table(ns=(32, 64, 128, 256)) -> str:
     return "\n".join(lines)
 
 
+def translating_error(n: int, params: dict, drift: float = 1.0) -> float:
+    """Relative L2 error at t = 1 of the vortex carried along a periodic x at ``drift`` (an unsteady
+    Euler solution: u = drift + u_TG(x - drift t)), half a wavelength high, at CFL 0.5 on the
+    largest speed.  The paths follow the velocity of the start of each step: first order here."""
+    g = MacGrid(n, 1, n // 2, h=1.0 / n, sides="periodic", top="wall")
+
+    def exact(t):
+        xf, zf, xc, zc = g.faces("x") - drift * t, g.faces("z"), g.centres("x") - drift * t, g.centres("z")
+        u = drift + (np.sin(K * xf)[None, :] * np.cos(K * zc)[:, None])[:, None, :]
+        return u.copy(), (-np.cos(K * xc)[None, :] * np.sin(K * zf)[:, None])[:, None, :].copy()
+
+    u, w = exact(0.0)
+    v = np.zeros(g.shape_v)
+    adv = build("advection", params, grid=g)
+    proj, p = build("pressure", {"name": "fft"}, grid=g), np.zeros(g.shape)
+    steps = int(round(T_END * (drift + 1.0) / (CFL * g.h)))
+    dt = T_END / steps
+    kw = {"pressure": p, "rho": 1.0} if getattr(adv, "uses_pressure", False) else {}
+    bu, bv, bw = np.empty_like(u), np.empty_like(v), np.empty_like(w)
+    for _ in range(steps):
+        adv.advect_velocity(g, u, v, w, dt, bu, bv, bw, **kw)
+        u, bu, v, bv, w, bw = bu, u, bv, v, bw, w
+        proj.project(g, u, v, w, dt, 1.0, p)
+    ue, we = exact(T_END)
+    du, dw = (u - ue)[:, :, :-1], w - we
+    ref = float(((ue[:, :, :-1] - drift) ** 2).sum() + (we**2).sum())
+    return math.sqrt(float((du * du).sum() + (dw * dw).sum()) / ref)
+
+
 if __name__ == "__main__":
-    print(table())
+    if sys.argv[1:] == ["translating"]:
+        for pres in ("arrival", "trapezoidal"):
+            e = [translating_error(n, scheme("muscl", "bfecc", pres)) for n in NS]
+            print(f"bfecc {pres}: " + ", ".join(f"{100 * x:.3g}%" for x in e), "orders", orders(e))
+    else:
+        print(table())
