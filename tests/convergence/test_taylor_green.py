@@ -127,8 +127,8 @@ def test_viscous_vortex_decays_at_the_exact_rate_to_second_order():
     The explicit viscosity sub-steps to its limit h^2 / (6 nu), so at fixed CFL its steps shrink as h^2."""
     nu = 0.01
     exact = math.exp(-4.0 * nu * K * K * T_END)
-    e = [abs(energy_ratio(n, scheme("muscl", "bfecc", "trapezoidal"), nu=nu) / exact - 1.0) for n in (64, 128)]
-    assert orders(e)[0] >= 1.8 and e[-1] < 5e-3, e
+    e = [abs(energy_ratio(n, scheme("muscl", "bfecc", "trapezoidal"), nu=nu) / exact - 1.0) for n in (32, 64)]
+    assert orders(e)[0] >= 1.8 and e[-1] < 5e-3, e  # measured -1.06%, -0.239% (and -0.058% at 128)
 
 
 def test_one_cell_in_a_closed_box_is_the_periodic_vortex():
