@@ -18,6 +18,15 @@ n are errors of the same problem and decrease with n as the scheme's order says.
     largest face speed in the box moves 0.8 cells per step, as in fig3_1.  Initial and
     exact fields are cell averages (products of erf), so point-value (semi-Lagrangian) and
     finite-volume schemes are judged alike.  Only ``advect_scalar`` is measured.
+``advection`` (case ``taylor_green``)
+    The velocity's self-advection: one cell of the inviscid Taylor-Green vortex u = sin(2 pi x)
+    cos(2 pi z), w = -cos(2 pi x) sin(2 pi z), a steady solution of Euler's equations, fills a
+    closed slab of half a wavelength (n / 2 x 1 x n / 2 cells, h = 1 / n: n cells per
+    wavelength).  It is advanced to t = 1 at CFL 0.5 by ``advect_velocity`` and ``pressure=fft``
+    (exact here), as the stepper composes them; the exact answer is the initial vortex.  The
+    variants are those of :data:`CASE_VARIANTS` (``advection.velocity`` and
+    ``advection.velocity_pressure``, docs/numerics.md#velocity-advection); ``note`` gives the
+    kinetic energy lost.  Only ``advect_velocity`` is timed.
 ``diffusion`` (case ``heat_kernel``)
     A Gaussian (sigma_0 = 0.08) at the centre diffuses with D = 0.01 for T = 0.3 in 10
     steps (dt = 0.03, i.e. D dt / h^2 = 0.3 at n = 32: the explicit scheme sub-steps); the
@@ -86,6 +95,14 @@ VARIANTS: dict[str, dict[str, dict[str, tuple]]] = {
     },
     "diffusion": {"implicit": {"theta": (1.0, 0.5)}},
     "pressure": {"iccg": {"tol": (1e-6, 1e-8)}, "mic0": {"tol": (1e-6, 1e-8)}},
+}
+# A case whose choices are other parameters: these axes replace VARIANTS for its rows (every
+# plugin that has the parameters; the others run with their config's values).
+CASE_VARIANTS: dict[str, dict[str, tuple]] = {
+    "taylor_green": {
+        "velocity": ("semi_lagrangian", "maccormack", "bfecc"),
+        "velocity_pressure": ("arrival", "trapezoidal"),
+    },
 }
 
 
@@ -213,6 +230,43 @@ def advection_rotating_gaussian(plugin, g, repeats: int) -> Result:
     return Result(errors, secs, f"{steps} steps of dt={dt:.4g}")
 
 
+def _taylor_green_grid(n):
+    """One cell of the vortex: a closed slab of half a wavelength, n cells per wavelength."""
+    from steamlab.core.grid import MacGrid
+
+    m = max(1, n // 2)
+    return MacGrid(m, 1, m, h=1.0 / n, sides="wall", top="wall")
+
+
+def advection_taylor_green(plugin, g, repeats: int) -> Result:
+    """The inviscid Taylor-Green vortex advanced to t = 1 by self-advection and projection (module docstring)."""
+    from steamlab.core.registry import build
+
+    k = 2.0 * math.pi
+    xf, zf, xc, zc = g.faces("x"), g.faces("z"), g.centres("x"), g.centres("z")
+    u0 = np.ascontiguousarray((np.sin(k * xf)[None, :] * np.cos(k * zc)[:, None])[:, None, :])
+    w0 = np.ascontiguousarray((-np.cos(k * xc)[None, :] * np.sin(k * zf)[:, None])[:, None, :])
+    v0 = np.zeros(g.shape_v)
+    dt = 0.5 * g.h  # CFL 0.5 at the peak speed 1
+    steps = int(round(1.0 / dt))
+    proj = build("pressure", {"name": "fft"}, grid=g)
+    p = np.zeros(g.shape)
+    kw = {"pressure": p, "rho": 1.0} if getattr(plugin, "uses_pressure", False) else {}
+    u, v, w = u0.copy(), v0.copy(), w0.copy()
+    bu, bv, bw = np.empty_like(u), np.empty_like(v), np.empty_like(w)
+    for _ in range(steps):
+        plugin.advect_velocity(g, u, v, w, dt, bu, bv, bw, **kw)
+        u, bu, v, bv, w, bw = bu, u, bv, v, bw, w
+        proj.project(g, u, v, w, dt, 1.0, p)
+    errors = rel_errors(np.concatenate([u.ravel(), w.ravel()]), np.concatenate([u0.ravel(), w0.ravel()]))
+    lost = 1.0 - (float((u * u).sum()) + float((w * w).sum())) / (float((u0 * u0).sum()) + float((w0 * w0).sum()))
+    secs = median_seconds(lambda: plugin.advect_velocity(g, u0, v0, w0, dt, bu, bv, bw, **kw), repeats)
+    return Result(errors, secs, f"{steps} steps of dt={dt:.4g}; kinetic energy lost {lost:.3g}")
+
+
+advection_taylor_green.grid = _taylor_green_grid
+
+
 def diffusion_heat_kernel(plugin, g, repeats: int) -> Result:
     """A Gaussian against the heat kernel (module docstring)."""
     n = g.nx
@@ -328,7 +382,7 @@ def drag_case(beta: float, gravity, plugin, g, repeats: int) -> Result:
 def cases(kind: str) -> dict[str, Callable]:
     """The analytic cases of ``kind``: {case name: fn(plugin, grid, repeats) -> Result}."""
     if kind == "advection":
-        return {"rotating_gaussian": advection_rotating_gaussian}
+        return {"rotating_gaussian": advection_rotating_gaussian, "taylor_green": advection_taylor_green}
     if kind == "diffusion":
         return {"heat_kernel": diffusion_heat_kernel}
     if kind == "pressure":
@@ -360,13 +414,15 @@ def default_plugin(kind: str) -> str:
     return str(compose([])[kind].name)
 
 
-def variants(kind: str, name: str, base: dict | None = None) -> list[tuple[str, dict]]:
-    """``[(label, params), ...]`` of a plugin: its config's values, or each combination of :data:`VARIANTS`."""
+def variants(kind: str, name: str, base: dict | None = None, case: str | None = None) -> list[tuple[str, dict]]:
+    """``[(label, params), ...]`` of a plugin: its config's values, or each combination of :data:`VARIANTS`
+    (of :data:`CASE_VARIANTS` for a case listed there)."""
     base = dict(base if base is not None else config_params(kind, name))
     from steamlab.core.registry import info
 
     fields = {f.name for f in dataclasses.fields(info(kind, name).params)}
-    axes = {k: vals for k, vals in VARIANTS.get(kind, {}).get(name, {}).items() if k in fields}
+    choices = CASE_VARIANTS[case] if case in CASE_VARIANTS else VARIANTS.get(kind, {}).get(name, {})
+    axes = {k: vals for k, vals in choices.items() if k in fields}
     if not axes:
         return [("default", base)]
     out = []
@@ -407,10 +463,10 @@ def measure(kind: str, sizes=(32, 64), repeats: int = 5, progress: Callable[[str
             base_note = f"no config ({type(exc).__name__}); dataclass defaults"
         else:
             base_note = ""
-        for label, params in variants(kind, name, base):
-            for case, fn in cases(kind).items():
+        for case, fn in cases(kind).items():
+            for label, params in variants(kind, name, base, case):
                 for n in sizes:
-                    g = _grid(int(n))
+                    g = getattr(fn, "grid", _grid)(int(n))
                     row = {
                         "kind": kind,
                         "case": case,

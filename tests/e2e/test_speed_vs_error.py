@@ -67,6 +67,7 @@ def test_the_table_has_every_registered_plugin_with_finite_results(table):
 
 def test_variants_come_from_the_plugins_parameters(table):
     sl = table[(table["kind"] == "advection") & (table["plugin"] == "semi_lagrangian")]
+    sl = sl[sl["case"] == "rotating_gaussian"]
     assert set(sl["variant"]) == {
         f"interpolation={i} backtrace={b}" for i in ("linear", "monotone_cubic") for b in ("rk2", "euler")
     }
@@ -86,6 +87,28 @@ def test_advection_errors_follow_the_orders(table):
     assert row(table, "advection", "muscl")["error"] < 0.9 * linear
     assert cubic < 0.9 * linear
     assert 0.0 < linear < 1.0  # a quarter turn of a bump 1.1 cells wide: large, but not lost
+
+
+def test_taylor_green_rows_are_the_velocity_schemes_and_the_trapezoidal_rule_helps(table):
+    """The velocity case's variants are advection.velocity x advection.velocity_pressure for every
+    built-in plugin; the default is muscl's (linear semi-Lagrangian, arrival).  Even at 16 cells per
+    wavelength the trapezoidal rule lowers a second-order scheme's error (docs/numerics.md#velocity-advection)."""
+    tg = table[(table["kind"] == "advection") & (table["case"] == "taylor_green")]
+    labels = {
+        f"velocity={a} velocity_pressure={b}"
+        for a in ("semi_lagrangian", "maccormack", "bfecc")
+        for b in ("arrival", "trapezoidal")
+    }
+    for plugin in ("semi_lagrangian", "maccormack", "bfecc", "muscl"):
+        assert set(tg.loc[tg["plugin"] == plugin, "variant"]) == labels, plugin
+    d = tg[tg["default"]]
+    assert len(d) == 1 and d.iloc[0]["variant"] == "velocity=semi_lagrangian velocity_pressure=arrival"
+    e = {v: row(table, "advection", "muscl", v, case="taylor_green")["error"] for v in labels}
+    assert e["velocity=bfecc velocity_pressure=trapezoidal"] < 0.5 * e["velocity=bfecc velocity_pressure=arrival"]
+    assert (
+        e["velocity=bfecc velocity_pressure=trapezoidal"]
+        < 0.5 * e["velocity=semi_lagrangian velocity_pressure=arrival"]
+    )
 
 
 def test_diffusers_match_the_heat_kernel_and_none_does_not(table):
