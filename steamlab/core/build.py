@@ -119,16 +119,38 @@ RESUME_KEYS = (
 )
 
 
+PLUGIN_KINDS = ("advection", "diffusion", "pressure", "noise", "drag")  # the plugin kinds among RESUME_KEYS
+
+
+def _with_defaults(key: str, section):
+    """A config section as plain values, completed by today's schema defaults: a key that a checkpoint
+    made by an earlier steamlab lacks (a parameter added since) counts as its default, which that
+    version ran."""
+    from steamlab.core.config import SceneConfig
+
+    if not OmegaConf.is_config(section):
+        return section
+    plain = OmegaConf.to_container(section, resolve=True)
+    schema = SceneConfig if key == "scene" else None
+    if key in PLUGIN_KINDS and str(plain.get("name")) in names(key):
+        schema = info(key, str(plain["name"])).params
+    if schema is None:
+        return plain
+    try:
+        return OmegaConf.to_container(OmegaConf.merge(OmegaConf.structured(schema), plain))
+    except Exception:  # a key the schema no longer knows: compare as it is (and refuse)
+        return plain
+
+
 def load_resume(cfg) -> dict:
     """The checkpoint named by ``run.resume``, after checking that it can continue this run:
-    the same numerics (``RESUME_KEYS``) and a step before ``run.steps``; else ValueError."""
+    the same numerics (``RESUME_KEYS``; keys added since the checkpoint count as their defaults)
+    and a step before ``run.steps``; else ValueError."""
     ck = load_checkpoint(cfg.run.resume)
     old = OmegaConf.create(ck["config"])
     for key in RESUME_KEYS:
-        a = OmegaConf.select(old, key)
-        b = OmegaConf.select(cfg, key)
-        a = OmegaConf.to_container(a) if OmegaConf.is_config(a) else a
-        b = OmegaConf.to_container(b) if OmegaConf.is_config(b) else b
+        a = _with_defaults(key, OmegaConf.select(old, key))
+        b = _with_defaults(key, OmegaConf.select(cfg, key))
         if a != b:
             raise ValueError(
                 f"run.resume={cfg.run.resume}: the checkpoint was made with {key}={a}, this run has "

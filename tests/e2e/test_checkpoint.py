@@ -109,3 +109,29 @@ def test_resume_from_nothing_is_refused(tmp_path):
     r = steamlab(*SCENE, f"run.resume={tmp_path / 'nope'}", f"output.dir={tmp_path / 'x'}", cwd=tmp_path)
     assert r.returncode != 0
     assert "run.resume" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_checkpoint_from_before_a_new_parameter_still_resumes(compose, tmp_path):
+    """A checkpoint whose config lacks keys added since (here scene.rho_reading, scene.walls and
+    advection.velocity, as one written before they existed) resumes: a missing key counts as its
+    default, which the older steamlab ran.  A key that differs is still refused."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    from steamlab.core.build import build_run, load_resume
+    from steamlab.records.checkpoint import save_checkpoint
+
+    cfg = compose(SCENE + ["run.steps=4"])
+    run = build_run(cfg)
+    run.stepper.initialise()
+    old = yaml.safe_load(OmegaConf.to_yaml(cfg, resolve=True))
+    for section, key in (("scene", "rho_reading"), ("scene", "walls"), ("advection", "velocity")):
+        assert key in old[section]
+        del old[section][key]
+    ck = save_checkpoint(tmp_path, run.state, {"W0": 0.0, "emitted": 0.0, "outflow": 0.0}, yaml.safe_dump(old))
+    OmegaConf.update(cfg, "run.resume", str(ck))
+    assert load_resume(cfg)["step"] == 0
+    for override, key in (("scene.rho_reading=projection", "scene"), ("advection.velocity=bfecc", "advection")):
+        changed = compose(SCENE + ["run.steps=4", override, f"run.resume={ck}"])
+        with pytest.raises(ValueError, match=f"made with {key}="):
+            load_resume(changed)
