@@ -20,13 +20,14 @@ n are errors of the same problem and decrease with n as the scheme's order says.
     finite-volume schemes are judged alike.  Only ``advect_scalar`` is measured.
 ``advection`` (case ``taylor_green``)
     The velocity's self-advection: one cell of the inviscid Taylor-Green vortex u = sin(2 pi x)
-    cos(2 pi z), w = -cos(2 pi x) sin(2 pi z), a steady solution of Euler's equations, fills a
-    closed slab of half a wavelength (n / 2 x 1 x n / 2 cells, h = 1 / n: n cells per
-    wavelength).  It is advanced to t = 1 at CFL 0.5 by ``advect_velocity`` and ``pressure=fft``
-    (exact here), as the stepper composes them; the exact answer is the initial vortex.  The
-    variants are those of :data:`CASE_VARIANTS` (``advection.velocity`` and
-    ``advection.velocity_pressure``, docs/numerics.md#velocity-advection); ``note`` gives the
-    kinetic energy lost.  Only ``advect_velocity`` is timed.
+    cos(2 pi z), w = -cos(2 pi x) sin(2 pi z), v = 0, a steady solution of Euler's equations,
+    fills a closed cube of half a wavelength ((n / 2)^3 cells, h = 1 / n: n cells per
+    wavelength; the flow does not depend on y).  It is advanced to t = 1 at CFL 0.5 by
+    ``advect_velocity`` and ``pressure=fft`` (exact here), as the stepper composes them; the
+    exact answer is the initial vortex.  The variants are those of :data:`CASE_VARIANTS`
+    (``advection.velocity`` and ``advection.velocity_pressure``,
+    docs/numerics.md#velocity-advection); ``note`` gives the kinetic energy lost.  Only
+    ``advect_velocity`` is timed.
 ``diffusion`` (case ``heat_kernel``)
     A Gaussian (sigma_0 = 0.08) at the centre diffuses with D = 0.01 for T = 0.3 in 10
     steps (dt = 0.03, i.e. D dt / h^2 = 0.3 at n = 32: the explicit scheme sub-steps); the
@@ -231,11 +232,12 @@ def advection_rotating_gaussian(plugin, g, repeats: int) -> Result:
 
 
 def _taylor_green_grid(n):
-    """One cell of the vortex: a closed slab of half a wavelength, n cells per wavelength."""
+    """One cell of the vortex, extruded along y: a closed cube of half a wavelength, n cells per
+    wavelength ((n / 2)^3 cells, so that a call costs what a 3-D velocity advection costs)."""
     from steamlab.core.grid import MacGrid
 
-    m = max(1, n // 2)
-    return MacGrid(m, 1, m, h=1.0 / n, sides="wall", top="wall")
+    m = max(2, n // 2)
+    return MacGrid(m, m, m, h=1.0 / n, sides="wall", top="wall")
 
 
 def advection_taylor_green(plugin, g, repeats: int) -> Result:
@@ -244,8 +246,9 @@ def advection_taylor_green(plugin, g, repeats: int) -> Result:
 
     k = 2.0 * math.pi
     xf, zf, xc, zc = g.faces("x"), g.faces("z"), g.centres("x"), g.centres("z")
-    u0 = np.ascontiguousarray((np.sin(k * xf)[None, :] * np.cos(k * zc)[:, None])[:, None, :])
-    w0 = np.ascontiguousarray((-np.cos(k * xc)[None, :] * np.sin(k * zf)[:, None])[:, None, :])
+    ny = g.ny
+    u0 = np.ascontiguousarray(np.repeat((np.sin(k * xf)[None, :] * np.cos(k * zc)[:, None])[:, None, :], ny, 1))
+    w0 = np.ascontiguousarray(np.repeat((-np.cos(k * xc)[None, :] * np.sin(k * zf)[:, None])[:, None, :], ny, 1))
     v0 = np.zeros(g.shape_v)
     dt = 0.5 * g.h  # CFL 0.5 at the peak speed 1
     steps = int(round(1.0 / dt))
