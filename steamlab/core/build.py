@@ -31,8 +31,21 @@ class Run:
 
 
 def build_run(cfg: DictConfig) -> Run:
-    """Validate ``cfg`` and build grid, state and plugins; raises on bad input, writes nothing."""
+    """Validate ``cfg`` and build grid, state and plugins; raises on bad input, writes nothing.
+    An array too big for the machine's memory is refused as a ConfigError naming the keys that size it."""
     validate(cfg)
+    try:
+        return _build(cfg)
+    except MemoryError as exc:  # numpy's _ArrayMemoryError says how much, of what shape
+        sc = cfg.scene
+        raise ConfigError(
+            f"this run does not fit in memory: {exc}. The arrays grow with grid.shape={list(cfg.grid.shape)} "
+            f"(cells; pressure={cfg.pressure.name} adds its workspace), scene.max_particles={sc.max_particles} "
+            f"(droplets) and run.precision={cfg.run.precision}; give a smaller grid or droplet capacity"
+        ) from None
+
+
+def _build(cfg: DictConfig) -> Run:
     g = cfg.grid
     grid = MacGrid.from_shape(g.shape, g.h, g.sides, g.top)
     dt = float(cfg.run.dt)

@@ -146,6 +146,8 @@ def test_steps_and_overrides_from_the_issue(tmp_path):
         ("pressure=mgpcg pressure.max_iter=abc", ["pressure.max_iter", "abc", "Integer"]),
         ("advection.cfl=[1,2]", ["advection.cfl", "[1, 2]", "Float"]),
         ("pressure.tol=1e-3", ["pressure.tol", "FftParams"]),
+        # arrays beyond any machine's address space (728 TiB of droplets): a message, not a traceback
+        ("scene.max_particles=100000000000000", ["does not fit in memory", "scene.max_particles=100000000000000"]),
     ],
 )
 def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
