@@ -593,14 +593,7 @@ def main(argv=None) -> int:
 
     rc0 = {}
     for nz in a.nz:
-        su = Setup(
-            nz=nz,
-            Pr=a.pr,
-            dt_factor=a.dt_factor,
-            window=tuple(a.window),
-            diffusion={"name": a.diffusion},
-            pressure={"name": a.pressure},
-        )
+        su = _cli_setup(a, nz)
         rcs = []
         for s in [su] if a.no_extrapolate else [su, replace(su, dt_factor=0.5 * su.dt_factor)]:
             t0 = time.perf_counter()
@@ -622,19 +615,24 @@ def main(argv=None) -> int:
     return 0
 
 
+def _cli_setup(a, nz: int, walls: str = "no_slip") -> Setup:
+    """The Setup of the command line's arguments ``a`` at ``nz`` cells across the layer."""
+    return Setup(
+        nz=nz,
+        Pr=a.pr,
+        dt_factor=a.dt_factor,
+        window=tuple(a.window),
+        diffusion={"name": a.diffusion},
+        pressure={"name": a.pressure},
+        walls=walls,
+    )
+
+
 def _free_slip_table(a) -> int:
     """sigma between free-slip plates at each Ra and nz, against the exact and the scheme's own relation."""
     print(f"free-slip plates: neutral Ra at k = pi (wavelength 2.0 d) = 8 pi^4 = {free_slip_neutral(math.pi):.2f}")
     for nz in a.nz:
-        su = Setup(
-            nz=nz,
-            Pr=a.pr,
-            dt_factor=a.dt_factor,
-            window=tuple(a.window),
-            diffusion={"name": a.diffusion},
-            pressure={"name": a.pressure},
-            walls="free_slip",
-        )
+        su = _cli_setup(a, nz, walls="free_slip")
         print(f"\n{su.describe()}")
         print(f"{'Ra':>10} {'sigma':>10} {'exact':>10} {'error %':>8} {'scheme':>10} {'rel. diff':>10}")
         for ra in a.ra:
