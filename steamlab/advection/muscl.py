@@ -24,7 +24,7 @@ import numpy as np
 from numba import prange
 
 from steamlab.advection.semi_lagrangian import check_array
-from steamlab.advection.velocity import VelocityAdvection
+from steamlab.advection.velocity import VelocityAdvection, face_count, velocity_bytes
 from steamlab.core.protocols import ALL_SIDES, ALL_TOPS, Capabilities
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
@@ -186,6 +186,12 @@ class Muscl:
     # the stepper's water budget then counts that outflow exactly), and with the solids' faces at
     # zero velocity (the masked projection) nothing crosses them (solids)
     CAPABILITIES = Capabilities(sides=ALL_SIDES, tops=ALL_TOPS, solids=True, conservative=True)
+
+    @classmethod
+    def memory_bytes(cls, params, grid, itemsize: int, **context) -> int:
+        """The stage and flux arrays (two cell, three face shapes) and the velocity's (admission control)."""
+        own = (2 * grid.ncells + face_count(grid)) * itemsize + 8 * grid.nz
+        return own + velocity_bytes(params, grid, itemsize, "muscl")
 
     def __init__(self, params: MusclParams, grid=None, dtype=np.float64, **context) -> None:
         if not 0.0 < params.cfl <= 1.0:

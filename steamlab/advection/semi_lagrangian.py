@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from steamlab.advection.velocity import VelocityAdvection
+from steamlab.advection.velocity import VelocityAdvection, velocity_bytes
 from steamlab.core.protocols import EVERY_BOX
 from steamlab.core.registry import register
 from steamlab.kernels.backtrace import OFF_C as _OFF_C
@@ -56,6 +56,11 @@ class SemiLagrangian:
     """
 
     CAPABILITIES = EVERY_BOX
+
+    @classmethod
+    def memory_bytes(cls, params, grid, itemsize: int, **context) -> int:
+        """No scratch of its own; the velocity's (admission control)."""
+        return velocity_bytes(params, grid, itemsize, "semi_lagrangian")
 
     def __init__(self, params: SemiLagrangianParams, **context) -> None:
         if params.interpolation not in INTERPOLATIONS:

@@ -15,8 +15,34 @@ import numpy as np
 
 from steamlab.core.stepper import STAGES
 
+BUSY_PROGRAM = "while True:\n    pass"  # one core kept busy by another process (a pure-Python spin)
 
-def bench_size(n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0) -> dict:
+
+def beside_busy(step, steps: int, rounds: int = 3) -> tuple[list[float], list[float]]:
+    """Seconds of ``step()`` alone and beside one busy process, interleaved: ``rounds`` times
+    ``steps`` steps alone, then ``steps`` with the spinning process running (started 0.3 s
+    before, killed after), so that drift of the machine falls on both alike."""
+    alone, busy = [], []
+    for _ in range(rounds):
+        for _ in range(steps):
+            t0 = time.perf_counter()
+            step()
+            alone.append(time.perf_counter() - t0)
+        spinner = subprocess.Popen([sys.executable, "-c", BUSY_PROGRAM])
+        try:
+            time.sleep(0.3)
+            for _ in range(steps):
+                t0 = time.perf_counter()
+                step()
+                busy.append(time.perf_counter() - t0)
+        finally:
+            spinner.kill()
+            spinner.wait()
+        time.sleep(0.3)
+    return alone, busy
+
+
+def bench_size(n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0, busy: bool = False) -> dict:
     from steamlab.api import compose
     from steamlab.bench.bandwidth import array_bytes, step_bytes
     from steamlab.core.build import build_run
@@ -40,6 +66,14 @@ def bench_size(n: int, warmup: int, steps: int, overrides: list[str], render_px:
         iters.append(rep.pressure.iterations)
         resid.append(rep.pressure.residual)
         subs.append(rep.diffusion_substeps)
+    shared = {}
+    if busy:
+        alone, beside = beside_busy(lambda: st.step(dt), max(3, steps // 3))
+        shared = {
+            "median_alone_ms": 1e3 * float(np.median(alone)),
+            "median_busy_ms": 1e3 * float(np.median(beside)),
+        }
+        shared["busy_ratio"] = shared["median_busy_ms"] / shared["median_alone_ms"]
     render_ms = None
     if render_px:
         from steamlab.core.registry import build
@@ -71,6 +105,7 @@ def bench_size(n: int, warmup: int, steps: int, overrides: list[str], render_px:
         "peak_rss_mb": peak_rss_mb(),
         "rss_before_run_mb": rss_before,
         "rss_end_mb": rss_mb(),
+        **shared,
     }
 
 
@@ -116,7 +151,9 @@ def machine() -> dict:
     }
 
 
-def bench_in_subprocess(n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0) -> dict:
+def bench_in_subprocess(
+    n: int, warmup: int, steps: int, overrides: list[str], render_px: int = 0, busy: bool = False
+) -> dict:
     """``bench_size`` in a fresh interpreter (``python -m steamlab.cli.bench --one N``), so that its
     ``peak_rss_mb`` (the child's VmHWM) belongs to that size alone; ``-P`` keeps a checkout in the
     working directory from shadowing the installed steamlab."""
@@ -133,6 +170,7 @@ def bench_in_subprocess(n: int, warmup: int, steps: int, overrides: list[str], r
         str(steps),
         "--render",
         str(render_px),
+        *(["--beside-busy"] if busy else []),
         *overrides,
     ]
     proc = subprocess.run(cmd, capture_output=True, text=True)

@@ -72,6 +72,12 @@ def main(argv=None) -> None:
         metavar="PX",
         help="also time one PX x PX render=raycast frame of the final field (median of 5 after warm-up)",
     )
+    ap.add_argument(
+        "--beside-busy",
+        action="store_true",
+        help="also time the step beside one other busy process (a spinning python), interleaved with "
+        "steps alone: median_alone_ms, median_busy_ms and busy_ratio",
+    )
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument(
         "--in-process", action="store_true", help="run every size in this process (peak_rss_mb is then cumulative)"
@@ -126,7 +132,7 @@ def main(argv=None) -> None:
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. scene=fig3_3 pressure.tol=1e-5")
     a = ap.parse_args(argv)
     if a.one is not None:
-        print(json.dumps(bench_size(a.one, a.warmup, a.steps, a.overrides, a.render)))
+        print(json.dumps(bench_size(a.one, a.warmup, a.steps, a.overrides, a.render, a.beside_busy)))
         return
     if a.speed_vs_error:
         if a.overrides:
@@ -143,7 +149,7 @@ def main(argv=None) -> None:
     if not a.in_process:
         # fill numba's cache first, so that no measured process holds the compiler's memory
         bench_in_subprocess(8, 2, 1, a.overrides, 16 if a.render else 0)
-    rows = [add_floor(run_one(n, a.warmup, a.steps, a.overrides, a.render), bw) for n in a.sizes]
+    rows = [add_floor(run_one(n, a.warmup, a.steps, a.overrides, a.render, a.beside_busy), bw) for n in a.sizes]
     out = {
         "machine": machine(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -168,6 +174,8 @@ def main(argv=None) -> None:
     )
     if a.render:
         cols.append("median_render_ms")
+    if a.beside_busy:
+        cols += ["median_alone_ms", "median_busy_ms", "busy_ratio"]
     print_table(cols, rows)
     print("# floor per stage (ms): bytes the stage must move / bandwidth (steamlab.bench.bandwidth.step_bytes)")
     print_table(["size"] + [f"floor_{s}_ms" for s in STAGES], rows)

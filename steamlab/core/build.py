@@ -10,6 +10,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from steamlab.core.config import ConfigError, validate
 from steamlab.core.grid import MacGrid
+from steamlab.core.memory import admit
 from steamlab.core.protocols import capabilities
 from steamlab.core.registry import build, info, names
 from steamlab.core.state import State
@@ -34,6 +35,7 @@ def build_run(cfg: DictConfig) -> Run:
     """Validate ``cfg`` and build grid, state and plugins; raises on bad input, writes nothing.
     An array too big for the machine's memory is refused as a ConfigError naming the keys that size it."""
     validate(cfg)
+    admit(cfg)  # the estimated bytes against the memory available, before any array exists
     try:
         return _build(cfg)
     except MemoryError as exc:  # numpy's _ArrayMemoryError says how much, of what shape

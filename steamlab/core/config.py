@@ -43,6 +43,8 @@ class RunConfig:
     max_cfl: float = 50.0  # blow-up guard: stop when the face CFL exceeds it (0: off)
     precision: str = "float64"  # float64 | float32: the type of the fields and droplets (solvers work in float64)
     resume: Optional[str] = None  # a checkpoint file, or a run directory (its latest checkpoint), to continue from
+    # the memory a run may hold, GiB (0: what the machine or its cgroup has available; docs/performance.md#memory)
+    memory_gb: float = 0.0
 
 
 @dataclass
@@ -306,11 +308,16 @@ def validate(cfg) -> None:
     for ax, n in zip("xyz", g.shape):
         _need(n >= 1, "grid.shape", list(g.shape), f"n{ax} must be >= 1")
     _need(g.shape[2] >= 2, "grid.shape", list(g.shape), "nz must be >= 2 (the surface layer and air above)")
-    _need(math.prod(g.shape) <= 512**3, "grid.shape", list(g.shape), "at most 512^3 cells")
     _need(g.h > 0 and math.isfinite(g.h), "grid.h", g.h, "a positive finite cell size")
     _need(r.steps >= 0, "run.steps", r.steps, "an integer >= 0")
     _need(r.dt >= 0 and math.isfinite(r.dt), "run.dt", r.dt, "a finite time step >= 0")
     _need(r.numba_threads >= 0, "run.numba_threads", r.numba_threads, "0 (all cores) or a thread count >= 1")
+    _need(
+        r.memory_gb >= 0 and math.isfinite(r.memory_gb),
+        "run.memory_gb",
+        r.memory_gb,
+        "0 (the memory available) or a budget in GiB > 0",
+    )
     _need(r.check_every >= 1, "run.check_every", r.check_every, "an integer >= 1")
     _need(
         r.max_cfl >= 0 and math.isfinite(r.max_cfl),

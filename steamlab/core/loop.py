@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from steamlab.core.build import Run, build_run
 from steamlab.core.guard import Guard
+from steamlab.kernels.jit import CompileWatch
 from steamlab.records import diagnostics as dg
 from steamlab.records import outputs
 from steamlab.records.checkpoint import restore
@@ -41,6 +42,10 @@ class Progress(outputs.Output):
 
     def finish(self, sim, ok: bool) -> None:
         self.bar.close()
+
+    def compiling(self, name: str, done: int, seconds: float) -> None:
+        """numba compiles kernel ``name`` (``done`` finished, ``seconds`` so far): say so on the bar."""
+        self.bar.set_postfix_str(f"compiling {name} ({done} kernels, {seconds:.0f} s; first run only)", refresh=True)
 
 
 class GuardOutput(outputs.Output):
@@ -133,27 +138,48 @@ class Simulation:
     def run(self, t_start: float | None = None) -> dict:
         """Step to ``run.steps``; returns the result (also written as result.json)."""
         t_start = time.perf_counter() if t_start is None else t_start
-        for out in self.outputs:
-            out.start(self)
+        watch = CompileWatch(self._compiling)
+        with watch:
+            for out in self.outputs:
+                out.start(self)
         t_loop = time.perf_counter()
         ok = False
         try:
-            for n in range(self.first, self.last + 1):
-                self.step(n)
-                self.result["steps_completed"] = n
-                for out in self.outputs:
-                    if out.due(n):
-                        out.write(self, n)
-                for k, v in self.timings.items():
-                    v.append(self.values[k])
+            with watch:
+                self._loop()
             ok = True
         except Exception as exc:  # recorded, then re-raised for the caller to report
             self.result["status"] = "failed"
             self.result["error"] = f"{type(exc).__name__}: {exc}"
             raise
         finally:
+            if watch.count:
+                self.result["compile_seconds"] = watch.seconds
+                log.info(
+                    "compiled %d numba kernels in %.0f s; cached, so the next run of these numerics starts at once",
+                    watch.count,
+                    watch.seconds,
+                )
             self._finish(ok, t_start, t_loop)
         return self.result
+
+    def _compiling(self, name: str, done: int, seconds: float) -> None:
+        """A kernel starts compiling: on the progress bar if there is one, else one log line at the first."""
+        bars = [o for o in self.outputs if isinstance(o, Progress)]
+        if bars:
+            bars[0].compiling(name, done, seconds)
+        elif done == 0 and seconds == 0.0:
+            log.info("compiling numba kernels for these numerics (the first run only: they are cached afterwards)")
+
+    def _loop(self) -> None:
+        for n in range(self.first, self.last + 1):
+            self.step(n)
+            self.result["steps_completed"] = n
+            for out in self.outputs:
+                if out.due(n):
+                    out.write(self, n)
+            for k, v in self.timings.items():
+                v.append(self.values[k])
 
     def _finish(self, ok: bool, t_start: float, t_loop: float) -> None:
         r = self.result

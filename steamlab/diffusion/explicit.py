@@ -139,6 +139,12 @@ class Explicit:
 
     CAPABILITIES = EVERY_BOX_AND_SOLIDS  # solids for scalars only: viscosity with solids is refused by the stepper
 
+    @classmethod
+    def memory_bytes(cls, params, grid, itemsize: int, viscous: bool = False, **context) -> int:
+        """The scalars' scratch (float64 cells) and, with viscosity, one per face shape (admission control)."""
+        faces = math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+        return 8 * grid.ncells + (faces * itemsize if viscous else 0)
+
     def __init__(self, params: ExplicitParams, grid=None, dt=None, solids=None, **context) -> None:
         if not (0.0 < params.safety <= 1.0):
             raise ValueError(f"diffusion.safety must be in (0, 1], got {params.safety!r}")

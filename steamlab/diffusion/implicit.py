@@ -123,6 +123,13 @@ class Implicit:
 
     CAPABILITIES = EVERY_BOX
 
+    @classmethod
+    def memory_bytes(cls, params, grid, itemsize: int, viscous: bool = False, plates: bool = False, **context) -> int:
+        """Seven float64 CG arrays per shape and active region: the scalars' (two when plates make
+        T's and qv's regions differ) and, with viscosity, each face shape's (admission control)."""
+        faces = math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+        return 56 * (grid.ncells * (2 if plates else 1) + (faces if viscous else 0))
+
     def __init__(self, params: ImplicitParams, grid=None, dt=None, **context) -> None:
         if not 0.5 <= params.theta <= 1.0:
             raise ValueError(

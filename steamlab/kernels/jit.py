@@ -14,7 +14,10 @@ decides.
 
 from __future__ import annotations
 
+import time
+
 import numba
+from numba.core import event
 
 
 def jit(fn=None, *, parallel: bool = False, inline: str = "never"):
@@ -26,3 +29,42 @@ def jit(fn=None, *, parallel: bool = False, inline: str = "never"):
     if fn is not None:
         return wrap(fn)
     return wrap
+
+
+class CompileWatch(event.Listener):
+    """While active (``with CompileWatch(callback):``), ``callback(name, done, seconds)`` is called as
+    numba starts compiling each kernel (``name``; ``done`` kernels finished so far, ``seconds`` since
+    the first began), so that a first run, which compiles for a minute or more before its first
+    step, shows what it is doing.  Kernels a kernel calls count with it; a kernel loaded from
+    numba's cache is not compiled.  Afterwards ``count`` and ``seconds`` say what was compiled."""
+
+    def __init__(self, callback=None):
+        self.callback = callback
+        self.count = 0
+        self.seconds = 0.0
+        self._depth = 0
+        self._t0 = None
+        self._started = 0.0
+
+    def __enter__(self):
+        event.register("numba:compile", self)
+        return self
+
+    def __exit__(self, *exc):
+        event.unregister("numba:compile", self)
+        return False
+
+    def on_start(self, ev) -> None:
+        self._depth += 1
+        if self._depth == 1:
+            now = time.perf_counter()
+            self._t0 = now if self._t0 is None else self._t0
+            self._started = now
+            if self.callback is not None:
+                self.callback(ev.data["dispatcher"].py_func.__name__, self.count, now - self._t0)
+
+    def on_end(self, ev) -> None:
+        self._depth -= 1
+        if self._depth == 0:
+            self.count += 1
+            self.seconds += time.perf_counter() - self._started

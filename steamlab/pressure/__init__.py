@@ -93,6 +93,12 @@ class Projection:
     """
 
     CAPABILITIES = EVERY_BOX
+    WORK_CELLS = 2  # float64 cell arrays of the workspace: b and x (a subclass adds its own)
+
+    @classmethod
+    def memory_bytes(cls, params, grid: MacGrid, itemsize: int, **context) -> int:
+        """Bytes of the workspace for ``grid`` (admission control, :mod:`steamlab.core.memory`)."""
+        return cls.WORK_CELLS * 8 * grid.ncells + 8 * grid.nz
 
     def __init__(self, params, grid: MacGrid | None = None, **context):
         self.check_params(params)

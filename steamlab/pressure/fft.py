@@ -1,22 +1,24 @@
 """``pressure=fft``: the exact fast Poisson solver, with the transform chosen by boundary kind.
 
-Along x and y the 1D part of the 7-point operator is diagonalised by an orthonormal
-transform that depends on the side kind:
+Along x and y the 1D part of the 7-point operator is diagonalised by a transform that
+depends on the side kind:
 
-- wall (Neumann): the cosine transform DCT-II, eigenvalues 4 sin^2(pi m / 2n), m = 0..n-1;
-- open (p = 0 in the ghost cell outside): the sine transform DST-I,
+- wall (Neumann): the cosine transform DCT-II (inverse DCT-III), eigenvalues
+  4 sin^2(pi m / 2n), m = 0..n-1;
+- open (p = 0 in the ghost cell outside): the sine transform DST-I (its own inverse),
   eigenvalues 4 sin^2(pi (m + 1) / 2(n + 1));
-- periodic: the real discrete Fourier transform (cosines and sines of 2 pi m i / n),
-  eigenvalues 4 sin^2(pi m / n).
+- periodic: the real discrete Fourier transform in FFTPACK's half-complex order (the
+  constant, then the cosine and sine of each wave number 2 pi m / n), eigenvalues
+  4 sin^2(pi m / n), the same for a wave number's cosine and sine.
 
 What remains per horizontal mode (mx, my) is a tridiagonal system in z (Neumann floor;
 p = 0 in the ghost above an open top, Neumann under a wall top), solved by the Thomas
 algorithm; the one singular mode of a closed box (the constant) is solved by recursion
 from the floor and given zero mean.  The solve is exact up to round-off (no iterations,
-no tolerance); its cost is O(N (nx + ny)) with the transforms done as dense matrix
-products by numpy's BLAS (about 10 times plain loops at 128^3), the matrices allocated
-once per grid.  It applies to every box of steamlab.core.grid;
-grids with obstacles or other boundary kinds would be refused.
+no tolerance).  The transforms are ducc0's fast ones (the FFT library scipy's pocketfft
+came from), O(N log n) per axis, into arrays allocated once per grid, on numba's thread
+count; the forward transforms are unnormalised and the inverse ones divide by their
+logical length, so that one undoes the other exactly.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import ducc0
+import numba
 import numpy as np
 from numba import prange
 
@@ -40,74 +44,35 @@ class FftParams:
     name: str = "fft"
 
 
-def cosine_matrix(n: int) -> np.ndarray:
-    """Orthonormal DCT-II matrix C[m, i] = s_m cos(pi m (i + 1/2) / n); C C^T = I."""
-    m = np.arange(n)[:, None]
-    i = np.arange(n)[None, :]
-    c = np.cos(np.pi * m * (i + 0.5) / n) * np.sqrt(2.0 / n)
-    c[0] /= np.sqrt(2.0)
-    return c
-
-
-def sine_matrix(n: int) -> np.ndarray:
-    """Orthonormal DST-I matrix S[m, i] = sqrt(2 / (n + 1)) sin(pi (m + 1)(i + 1) / (n + 1))."""
-    m = np.arange(1, n + 1)[:, None]
-    i = np.arange(1, n + 1)[None, :]
-    return np.sin(np.pi * m * i / (n + 1)) * np.sqrt(2.0 / (n + 1))
-
-
-def fourier_matrix(n: int) -> np.ndarray:
-    """Orthonormal real DFT matrix: row 0 constant, then cos and sin of 2 pi m i / n pairs
-    (m = 1 .. n // 2; for even n the last row is the alternating cosine)."""
-    i = np.arange(n)
-    rows = [np.full(n, 1.0 / np.sqrt(n))]
-    for m in range(1, n // 2 + 1):
-        if 2 * m == n:
-            rows.append(np.cos(np.pi * i) / np.sqrt(n))
-        else:
-            rows.append(np.cos(2 * np.pi * m * i / n) * np.sqrt(2.0 / n))
-            rows.append(np.sin(2 * np.pi * m * i / n) * np.sqrt(2.0 / n))
-    return np.array(rows)
-
-
-def fourier_eigenvalues(n: int) -> np.ndarray:
-    """Eigenvalues of the periodic 1D operator in the row order of :func:`fourier_matrix`."""
-    ms = [0]
-    for m in range(1, n // 2 + 1):
-        ms.extend([m] if 2 * m == n else [m, m])
-    return 4.0 * np.sin(np.pi * np.array(ms, dtype=float) / n) ** 2
-
-
-def axis_transform(n: int, code: int) -> tuple[np.ndarray, np.ndarray]:
-    """(T, lam): the orthonormal transform (rows = eigenvectors) of the 1D operator of one
-    horizontal axis of ``n`` cells with side kind ``code``, and its eigenvalues."""
-    m = np.arange(n)
+def axis_eigenvalues(n: int, code: int) -> np.ndarray:
+    """Eigenvalues of the 1D operator of one horizontal axis of ``n`` cells with side kind
+    ``code``, in the order of :func:`transform_axis`'s coefficients (round-off zeros made 0)."""
+    m = np.arange(n, dtype=float)
     if code == WALL:
-        return cosine_matrix(n), 4.0 * np.sin(np.pi * m / (2 * n)) ** 2
-    if code == OPEN:
-        return sine_matrix(n), 4.0 * np.sin(np.pi * (m + 1) / (2 * (n + 1))) ** 2
-    if code == PERIODIC:
-        return fourier_matrix(n), fourier_eigenvalues(n)
-    raise ValueError(f"pressure=fft has no transform for boundary code {code}")
+        lam = 4.0 * np.sin(np.pi * m / (2 * n)) ** 2
+    elif code == OPEN:
+        lam = 4.0 * np.sin(np.pi * (m + 1) / (2 * (n + 1))) ** 2
+    elif code == PERIODIC:
+        wave = np.floor((m + 1) / 2)  # half-complex order: 0, 1, 1, 2, 2, ... (n // 2 last when n is even)
+        lam = 4.0 * np.sin(np.pi * wave / n) ** 2
+    else:
+        raise ValueError(f"pressure=fft has no transform for boundary code {code}")
+    lam[np.abs(lam) < 1e-14] = 0.0
+    return lam
 
 
-@jit(parallel=True)
-def transform_xy(a, cx, cy, tmp, out, inverse):
-    """out = (Cy (x) Cx) a per layer (or the transposes when ``inverse``)."""
-    nz, ny, nx = a.shape
-    for k in prange(nz):
-        for j in range(ny):
-            for m in range(nx):
-                s = 0.0
-                for i in range(nx):
-                    s += (cx[i, m] if inverse else cx[m, i]) * a[k, j, i]
-                tmp[k, j, m] = s
-        for m in range(ny):
-            for i in range(nx):
-                s = 0.0
-                for j in range(ny):
-                    s += (cy[j, m] if inverse else cy[m, j]) * tmp[k, j, i]
-                out[k, m, i] = s
+def transform_axis(a, out, axis: int, code: int, inverse: bool, nthreads: int = 1) -> None:
+    """out = the transform of side kind ``code`` of ``a`` along ``axis`` (module docstring),
+    or its inverse; ``out`` may be ``a``; both float32 or both float64."""
+    ax = (axis,)
+    if code == WALL:
+        ducc0.fft.dct(a, 3 if inverse else 2, axes=ax, inorm=2 if inverse else 0, out=out, nthreads=nthreads)
+    elif code == OPEN:
+        ducc0.fft.dst(a, 1, axes=ax, inorm=2 if inverse else 0, out=out, nthreads=nthreads)
+    elif code == PERIODIC:
+        ducc0.fft.r2r_fftpack(a, ax, not inverse, not inverse, inorm=2 if inverse else 0, out=out, nthreads=nthreads)
+    else:
+        raise ValueError(f"pressure=fft has no transform for boundary code {code}")
 
 
 @jit(parallel=True)
@@ -152,34 +117,31 @@ def _tridiagonal_z(bh, lam_x, lam_y, cp, out, open_top):
 
 
 class FftWorkspace(Workspace):
-    """The transforms and eigenvalues of the grid's two horizontal axes and the transform
-    scratch, besides :class:`steamlab.pressure.Workspace`'s arrays."""
+    """The eigenvalues of the grid's two horizontal axes and the transform scratch, besides
+    :class:`steamlab.pressure.Workspace`'s arrays."""
 
     def __init__(self, grid: MacGrid):
         super().__init__(grid)
-        bx, by, bt = self.codes
-        self.cx, self.lam_x = axis_transform(grid.nx, bx)
-        self.cy, self.lam_y = axis_transform(grid.ny, by)
-        # the transforms as matrix products (numpy's BLAS, into preallocated arrays)
-        self.cxT, self.cyT = np.ascontiguousarray(self.cx.T), np.ascontiguousarray(self.cy.T)
-        self.lam_x[np.abs(self.lam_x) < 1e-14] = 0.0
-        self.lam_y[np.abs(self.lam_y) < 1e-14] = 0.0
-        self.bh, self.tmp, self.cp, self.ph, self.r = (np.zeros(grid.shape) for _ in range(5))
+        bx, by, _bt = self.codes
+        self.lam_x = axis_eigenvalues(grid.nx, bx)
+        self.lam_y = axis_eigenvalues(grid.ny, by)
+        self.bh, self.cp, self.ph, self.r = (np.zeros(grid.shape) for _ in range(4))
 
     def transform(self, a, out, inverse: bool) -> None:
-        """out = (Cy (x) Cx) a per layer (the transposes when ``inverse``), by BLAS matrix products;
-        :func:`transform_xy` is the same in numba loops (kept as the tests' twin)."""
-        if inverse:
-            np.matmul(a, self.cx, out=self.tmp)
-            np.matmul(self.cyT, self.tmp, out=out)
-        else:
-            np.matmul(a, self.cxT, out=self.tmp)
-            np.matmul(self.cy, self.tmp, out=out)
+        """out = the x then y transforms of ``a`` (the y then x inverses when ``inverse``); ``out``
+        may be ``a``."""
+        bx, by, _bt = self.codes
+        nt = numba.get_num_threads()
+        first, second = ((1, by), (2, bx)) if inverse else ((2, bx), (1, by))
+        transform_axis(a, out, first[0], first[1], inverse, nt)
+        transform_axis(out, out, second[0], second[1], inverse, nt)
 
 
 @register("pressure", "fft", FftParams)
 class FftSolver(Projection):
     """Exact projection: transforms in x and y by side kind, a tridiagonal solve in z (one pass, no tolerance)."""
+
+    WORK_CELLS = 6  # b, x, bh, cp, ph, r
 
     def make_workspace(self, grid: MacGrid) -> FftWorkspace:
         caps = capabilities(self)
@@ -191,16 +153,20 @@ class FftSolver(Projection):
         return FftWorkspace(grid)
 
     def squared_norm(self, ws, a) -> float:
-        # numpy's dot, as this solver has always taken a closed box's ||b||^2 (bit-identical runs)
+        # numpy's dot, as this solver has always taken a closed box's ||b||^2
         return float(np.dot(a.ravel(), a.ravel()))
 
     def solve_into(self, ws: FftWorkspace, p, bb: float) -> tuple[int, float, bool]:
-        """p solves A p = b exactly (into p itself, whatever its dtype); one pass, always converged."""
+        """p solves A p = b exactly (through ``ws.x`` unless p is float64 and C-contiguous); one
+        pass, always converged."""
+        x = p if p.dtype == np.float64 and p.flags.c_contiguous else ws.x
         ws.transform(ws.b, ws.bh, False)
         _tridiagonal_z(ws.bh, ws.lam_x, ws.lam_y, ws.cp, ws.ph, ws.codes[2] == OPEN)
-        ws.transform(ws.ph, p, True)
-        self.fix_constant(ws, p)
-        laplacian_apply_bc(p, ws.r, *ws.codes, ws.partial)
+        ws.transform(ws.ph, x, True)
+        self.fix_constant(ws, x)
+        if x is not p:
+            p[...] = x
+        laplacian_apply_bc(x, ws.r, *ws.codes, ws.partial)
         ws.r -= ws.b
         res = norm2(ws.r, ws.partial) / math.sqrt(bb)  # relative: ||A p - b|| / ||b||
         return 1, float(res), True

@@ -336,6 +336,8 @@ class IccgParams:
 class IccgSolver(Projection):
     """Incomplete-Cholesky (IC(0)) preconditioned conjugate gradients for the pressure projection."""
 
+    WORK_CELLS = 7  # b, x, r, z, s, q, inv_e
+
     def check_params(self, params) -> None:
         check_solver_params(params.tol, params.max_iter)
 

@@ -252,6 +252,8 @@ class JacobiWorkspace(Workspace):
 class JacobiSolver(Projection):
     """Weighted Jacobi iteration (matrix-free, warm-started); slow, O(n^2) sweeps: a reference."""
 
+    WORK_CELLS = 3  # b, x, y
+
     def check_params(self, params) -> None:
         check_common(params)
         om = params.omega

@@ -356,6 +356,13 @@ class MaskedMic0(Projection):
     """Modified-IC(0) CG on the matrix of the open faces: the projection that honours solid obstacles."""
 
     CAPABILITIES = EVERY_BOX_AND_SOLIDS
+    WORK_CELLS = 10  # b, x, diag, inv_e, r, z, s, q and the region labels with their scratch (int64)
+
+    @classmethod
+    def memory_bytes(cls, params, grid: MacGrid, itemsize: int, solids: bool = False, **context) -> int:
+        """The workspace, and the open-face masks (uint8) it makes for itself in a box without solids."""
+        own = 0 if solids else grid.ncells + math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+        return super().memory_bytes(params, grid, itemsize) + own
 
     def __init__(self, params: MaskedMic0Params, grid: MacGrid | None = None, solids: Solids | None = None, **context):
         self.solids = solids

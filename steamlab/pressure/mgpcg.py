@@ -425,6 +425,14 @@ class MgpcgParams:
 class MgpcgSolver(Projection):
     """CG preconditioned by a geometric multigrid V-cycle (McAdams et al. 2010); iterations nearly flat in n."""
 
+    @classmethod
+    def memory_bytes(cls, params, grid: MacGrid, itemsize: int, **context) -> int:
+        """b, x, s, q on the grid; x, b, r, the diagonal and its inverse on every level; the transfer
+        scratch; the coarsest level's dense inverse (and the matrix it is made from)."""
+        sizes = [a * b * c for a, b, c in level_shapes(grid.shape)]
+        dense = 3 * sizes[-1] ** 2 if sizes[-1] <= DENSE_MAX else 1
+        return 8 * (4 * grid.ncells + 5 * sum(sizes) + sizes[0] // 2 + sizes[0] // 4 + dense + grid.nz)
+
     def check_params(self, params) -> None:
         check_common(params)
         check_int(params.smoothing, "smoothing")

@@ -262,6 +262,8 @@ class SorWorkspace(Workspace):
 class SorSolver(Projection):
     """Red-black SOR (matrix-free, warm-started), omega optimal for the grid by default; O(n) sweeps."""
 
+    WORK_CELLS = 5  # b, x, d, inv_d, r
+
     def check_params(self, params) -> None:
         check_common(params)
         om = params.omega

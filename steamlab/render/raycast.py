@@ -664,6 +664,15 @@ class Raycast:
     replaced later with :meth:`set_solid`.
     """
 
+    @classmethod
+    def memory_bytes(cls, params, grid, itemsize: int, solids: bool = False, **context) -> int:
+        """The image buffers (linear RGB, transmittance, sky, 8-bit image), the light volume on the
+        grid, the droplets' upsampled grid and its light volume, the solid mask (admission control)."""
+        px = int(params.height) * int(params.width)
+        fine = grid.ncells * int(params.upsample) ** 3
+        mask = grid.ncells if solids else 0
+        return px * (24 + 8 + 3) + 24 * int(params.height) + 8 * (grid.ncells + 2 * fine) + mask
+
     enabled = True
 
     def __init__(self, params: RaycastParams, grid=None, scene_extinction: float = 4.0, solid=None, **context) -> None:

@@ -146,8 +146,11 @@ def test_steps_and_overrides_from_the_issue(tmp_path):
         ("pressure=mgpcg pressure.max_iter=abc", ["pressure.max_iter", "abc", "Integer"]),
         ("advection.cfl=[1,2]", ["advection.cfl", "[1, 2]", "Float"]),
         ("pressure.tol=1e-3", ["pressure.tol", "FftParams"]),
-        # arrays beyond any machine's address space (728 TiB of droplets): a message, not a traceback
-        ("scene.max_particles=100000000000000", ["does not fit in memory", "scene.max_particles=100000000000000"]),
+        # arrays beyond the machine's memory (admission control, docs/performance.md#memory): a message, not a traceback
+        ("scene.max_particles=100000000000000", ["needs about", "droplets", "scene.max_particles=100000000000000"]),
+        ("scene.max_particles=100000000000", ["needs about", "available", "scene.max_particles=100000000000"]),
+        ("run.memory_gb=0.5", ["needs about", "run.memory_gb=0.5", "grid.shape"]),
+        ("run.memory_gb=-1", ["run.memory_gb", "-1"]),
     ],
 )
 def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
@@ -160,6 +163,30 @@ def test_bad_input_fails_at_once_naming_the_key(tmp_path, override, needles):
     assert "Traceback" not in text
     assert not (tmp_path / "x" / "diagnostics.nc").exists()
     assert time.perf_counter() - t0 < 120
+
+
+def test_a_grid_beyond_the_memory_exits_2_at_once_naming_grid_shape_and_bytes(tmp_path):
+    """512^3 needs about 37 GiB in float64: refused by the estimate within 10 s, before any array is
+    allocated (a budget of 24 GiB stands for the 24 GB machine the issue names, whatever this one has)."""
+    t0 = time.perf_counter()
+    r = steamlab("grid.shape=[512,512,512]", "run.memory_gb=24", f"output.dir={tmp_path / 'x'}", cwd=tmp_path)
+    elapsed = time.perf_counter() - t0
+    text = r.stderr + r.stdout
+    assert r.returncode == 2, text[-2000:]
+    assert "grid.shape=[512, 512, 512]" in text and "needs about" in text and "bytes" in text
+    assert "Traceback" not in text and not (tmp_path / "x" / "diagnostics.nc").exists()
+    assert elapsed < 10.0, elapsed
+
+
+def test_a_long_thin_grid_runs_with_the_fast_transforms(tmp_path):
+    """grid.shape=[100000,2,2] used to need fft's dense 100000^2 matrix (74.5 GiB); its transforms are
+    fast now, so the run is admitted and steps."""
+    out = tmp_path / "o"
+    r = steamlab(
+        "grid.shape=[100000,2,2]", "run.steps=2", "render=none", "run.progress=false", f"output.dir={out}", cwd=tmp_path
+    )
+    assert r.returncode == 0, (r.stderr + r.stdout)[-3000:]
+    assert (out / "diagnostics.nc").exists()
 
 
 def test_unwritable_output_dir_fails_at_once_naming_the_key(tmp_path):
