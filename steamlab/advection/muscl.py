@@ -39,7 +39,7 @@ class MusclParams:
     velocity_pressure: str = "arrival"  # the pressure along the velocity's path: arrival | trapezoidal
 
 
-@jit(inline="always")
+@jit
 def _vl(a, b):
     """van Leer's limited slope from the two one-sided differences."""
     if a * b <= 0.0:
@@ -47,7 +47,7 @@ def _vl(a, b):
     return 2.0 * a * b / (a + b)
 
 
-@jit(inline="always")
+@jit
 def _face(qm2, qm1, q0, q1, vel):
     """Upwind MUSCL value at the face between qm1 and q0 for the face velocity vel."""
     if vel > 0.0:
@@ -55,7 +55,7 @@ def _face(qm2, qm1, q0, q1, vel):
     return q0 - 0.5 * _vl(q0 - qm1, q1 - q0)
 
 
-@jit(inline="always")
+@jit
 def _ix(a, n, periodic):
     """Stencil index a wrapped (periodic) or clamped into [0, n - 1]."""
     if periodic:

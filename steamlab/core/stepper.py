@@ -193,20 +193,31 @@ class Stepper:
         return dg.field_sum(s.qv) * self.grid.cell_volume + s.droplets.total_mass()
 
     def step(self, dt: float) -> StepReport:
-        s, g, rep = self.state, self.grid, StepReport()
-        sec = rep.seconds
-        t0 = time.perf_counter()
-        if self.particles:
-            self.droplet_physics.deposit(s.steam)
-        t1 = time.perf_counter()
-        sec["deposit"] = t1 - t0
+        """Advance the state by dt: the stages of ``STAGES`` in order, each timed into the report."""
+        rep = StepReport()
+        for name in STAGES:
+            t0 = time.perf_counter()
+            getattr(self, "_" + name)(dt, rep)
+            rep.seconds[name] = time.perf_counter() - t0
+        s = self.state
+        s.step += 1
+        s.time += dt
+        return rep
 
+    # ---- the stages, in the order of STAGES
+
+    def _deposit(self, dt: float, rep: StepReport) -> None:
+        if self.particles:
+            self.droplet_physics.deposit(self.state.steam)
+
+    def _phase_change(self, dt: float, rep: StepReport) -> None:
+        s = self.state
         if self.particles:
             ps = self.droplet_physics.phase_change(s.T, s.qv, s.steam, s.u, s.v, s.w, dt, s.step + 1)
             rep.condensed, rep.evaporated, rep.capped = ps.condensed_mass, ps.evaporated_mass, ps.capped_mass
-        t2 = time.perf_counter()
-        sec["phase_change"] = t2 - t1
 
+    def _velocity(self, dt: float, rep: StepReport) -> None:
+        s, g = self.state, self.grid
         for f in self.forces:
             f.apply(s, dt)
         if self.velocity_pressure:  # half the pressure force at the departure (docs/numerics.md#velocity-advection)
@@ -225,9 +236,9 @@ class Stepper:
         if self.solids is not None:
             so = self.solids
             rep.solid_face_speed = max_closed_face_speed(s.u, s.v, s.w, so.fu, so.fv, so.fw)
-        t3 = time.perf_counter()
-        sec["velocity"] = t3 - t2
 
+    def _scalars(self, dt: float, rep: StepReport) -> None:
+        s, g = self.state, self.grid
         if self.open_box and not self.conservative:  # the first-order upwind estimate of the outflow
             rep.vapor_out = dg.vapor_outflow(
                 s.u, s.v, s.w, s.qv, g.h, dt, g.codes[0], g.codes[2], float(self.scene.qv_ambient)
@@ -255,20 +266,13 @@ class Stepper:
             rep.emitted = self.emitter.apply(s, s.time + dt)
         if self.qv_bc is not None and self.diffuse_v:
             rep.emitted += plate_water
-        t4 = time.perf_counter()
-        sec["scalars"] = t4 - t3
 
+    def _drag(self, dt: float, rep: StepReport) -> None:
         if self.particles:
-            self.drag.update(s.droplets, g, s.u, s.v, s.w, dt, self.scene.C_D, self.scene.beta, self.gravity)
-        t5 = time.perf_counter()
-        sec["drag"] = t5 - t4
+            s = self.state
+            self.drag.update(s.droplets, self.grid, s.u, s.v, s.w, dt, self.scene.C_D, self.scene.beta, self.gravity)
 
+    def _motion(self, dt: float, rep: StepReport) -> None:
         if self.particles:
             ms = self.droplet_physics.move(dt)
             rep.droplets_out, rep.droplets_to_water = ms.top_mass, ms.water_mass
-        t6 = time.perf_counter()
-        sec["motion"] = t6 - t5
-
-        s.step += 1
-        s.time += dt
-        return rep

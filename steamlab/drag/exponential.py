@@ -23,7 +23,7 @@ from steamlab.kernels.interp import periodic_mask, sample_velocity, velocity_cla
 from steamlab.kernels.jit import jit
 
 
-@jit(inline="always")
+@jit
 def drag_rate(rx, ry, rz, C_D, beta):
     """Relaxation rate k = C_D |r|^(beta - 1) (1/time) for the relative velocity r; inf for beta < 1, r = 0."""
     if C_D == 0.0 or beta == 1.0:

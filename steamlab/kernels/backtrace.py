@@ -24,7 +24,7 @@ OFF_V = (0.5, 0.0, 0.5)
 OFF_W = (0.5, 0.5, 0.0)
 
 
-@jit(inline="always")
+@jit
 def clip(x, hi):
     if x < 0.0:
         return 0.0
@@ -80,8 +80,8 @@ def _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k):
             out[k, j, i] = trilinear_clamped(q, clip(xr, lx) - ox, clip(yr, ly) - oy, clip(zr, lz) - oz)
 
 
-# Two kernels rather than one with a flag: a run compiles only the interpolation it uses.
-@jit(parallel=True)
+# Separate kernels rather than one with flags: a run compiles only the interpolation and the
+# path it uses (the walls-only path alone compiles in half the time of both).
 def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0, inflow=0.0):
     """out[k, j, i] = q (trilinear) at the departure point of sample (i + ox, j + oy, k + oz).
 
@@ -89,11 +89,23 @@ def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0,
     (lx, ly, lz) = (nx, ny, nz) is the domain box; ``rk2`` a 0/1 flag; ``per`` the periodic axes;
     ``opn``, ``inflow`` the open-side inflow (module docstring).
     """
-    nk, nj, ni = out.shape
     if per == 0 and not opn:
-        for k in numba.prange(nk):
-            _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k)
-        return
+        _advect_linear_walls(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out)
+    else:
+        _advect_linear_general(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per, opn, inflow)
+
+
+@jit(parallel=True)
+def _advect_linear_walls(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
+    """:func:`advect_linear` in a box without periodic sides or inflow (the fast path)."""
+    for k in numba.prange(out.shape[0]):
+        _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k)
+
+
+@jit(parallel=True)
+def _advect_linear_general(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per, opn, inflow):
+    """:func:`advect_linear` with periodic sides or the open sides' inflow."""
+    nk, nj, ni = out.shape
     for k in numba.prange(nk):
         for j in range(nj):
             for i in range(ni):

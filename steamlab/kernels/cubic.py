@@ -20,7 +20,7 @@ import math
 from steamlab.kernels.jit import jit
 
 
-@jit(inline="always")
+@jit
 def monotone_cubic(fm1, f0, f1, f2, t):
     """Limited cubic Hermite value at t in [0, 1] between f0 (t = 0) and f1 (t = 1)."""
     if t == 0.0:
@@ -51,7 +51,7 @@ def monotone_cubic(fm1, f0, f1, f2, t):
     return r
 
 
-@jit(inline="always")
+@jit
 def _cubic_index(f, n):
     """Clamp fractional index ``f`` to [0, n - 1]; return (i0, t), f = i0 + t, 0 <= t < 1."""
     if f < 0.0:
@@ -65,7 +65,7 @@ def _cubic_index(f, n):
     return i0, f - i0
 
 
-@jit(inline="always")
+@jit
 def _stencil(i0, n):
     """The four sample indices i0 - 1 .. i0 + 2, clamped into [0, n - 1]."""
     return max(i0 - 1, 0), i0, min(i0 + 1, n - 1), min(i0 + 2, n - 1)
@@ -81,7 +81,7 @@ def _layer(q, k, ja, jb, jc, jd, ia, ib, ic, id_, tx, ty):
     return monotone_cubic(r0, r1, r2, r3, ty)
 
 
-@jit(inline="always")
+@jit
 def _axis_stencil(f, n, periodic, off):
     """(a, b, c, d, t): the four stencil indices around fractional index ``f`` and t in [0, 1)."""
     if periodic:

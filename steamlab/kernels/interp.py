@@ -19,7 +19,7 @@ import math
 from steamlab.kernels.jit import jit
 
 
-@jit(inline="always")
+@jit
 def _clamped(f, n):
     """(i0, i1, t) of fractional index f among n samples, clamped to [0, n - 1]: f = i0 + t,
     0 <= t <= 1, i0 <= n - 2 and i1 = i0 + 1 (one sample: i0 = i1 = 0, t = 0)."""
@@ -32,7 +32,7 @@ def _clamped(f, n):
     return i0, min(i0 + 1, n - 1), f - i0
 
 
-@jit(inline="always")
+@jit
 def clamp_index(f, n):
     """Clamp fractional index ``f`` to [0, n - 1]; return (i0, t) with f = i0 + t, 0 <= t <= 1, i0 <= n - 2."""
     i0, _i1, t = _clamped(f, n)
@@ -44,7 +44,7 @@ def periodic_mask(codes) -> int:
     return (1 if codes[0] == 1 else 0) | (2 if codes[1] == 1 else 0)
 
 
-@jit(inline="always")
+@jit
 def axis_index(f, n, periodic, off):
     """(i0, i1, t) with f = i0 + t, 0 <= t <= 1, for ``n`` samples at offset ``off``.
 

@@ -5,19 +5,29 @@ that NaN and Inf propagate (the NaN guard relies on it) and results do not depen
 reassociation; ``parallel`` is per kernel.  Kernels that use ``prange`` only write
 disjoint cells, so their results do not depend on the thread count.
 
-``inline="always"`` (numba-IR inlining) is for the few tiny helpers in the
-innermost loops (index clamping, trilinear weights): it makes those loops faster
-but costs compile time steeply when it nests (inlining the whole velocity sampler
-into the advection kernel took 28 s to compile for a 30% gain), so elsewhere LLVM
-decides.
+``inline="always"`` (numba-IR inlining) is for the helpers that take arrays and are
+called from a ``prange`` body (trilinear samples, stencil rows): numba marks the parallel
+region's arrays ``noalias`` but not a called function's, so inlined they run about twice as
+fast.  It costs compile time steeply when it nests, so helpers of scalars only (index
+clamping, limiters, hashes, the saturation law) are plain ``@jit`` functions that LLVM
+inlines by itself, at the same speed: 27 of them inlined by numba had taken the cold
+compile of the default run from about 80 s to 113 s (docs/performance.md#start-up).
+
+Threads waiting at the end of a parallel region sleep at once rather than spin
+(``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets it; read by the OpenMP runtime when
+numba first starts its threads), so a run beside another busy process leaves that process
+its cores and is not held up by its own spinning threads (docs/performance.md#sharing).
 """
 
 from __future__ import annotations
 
+import os
 import time
 
-import numba
-from numba.core import event
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402  (after the wait policy, which the OpenMP runtime reads when it starts)
+from numba.core import event  # noqa: E402
 
 
 def jit(fn=None, *, parallel: bool = False, inline: str = "never"):

@@ -378,7 +378,7 @@ def residual_bc(b, x, r, bx, by, bt, partial):
     return sum_partials(partial, x.shape[0])
 
 
-@jit(inline="always")
+@jit
 def diagonal_cell_bc(i, j, k, nx, ny, nz, bx, by, bt):
     """A's diagonal at cell (k, j, i): neighbouring cells plus open ghosts (a periodic self-link of
     a one-cell axis counts, as it does in :func:`laplacian_row_bc`)."""

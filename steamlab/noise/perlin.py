@@ -287,17 +287,17 @@ class PerlinParams:
     speed: float = 0.0
 
 
-@jit(inline="always")
+@jit
 def _fade(t):
     return t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
 
 
-@jit(inline="always")
+@jit
 def _lerp(t, a, b):
     return a + t * (b - a)
 
 
-@jit(inline="always")
+@jit
 def _grad(hash_, x, y, z):
     h = hash_ & 15
     u = x if h < 8 else y

@@ -66,7 +66,7 @@ class MotionStats:
 # ---------------------------------------------------------------- kernels
 
 
-@jit(inline="always")
+@jit
 def _axis_index(x, inv_h, n):
     i = int(math.floor(x * inv_h))
     if i < 0:
@@ -427,7 +427,7 @@ def _phase_spawn(
         steam[k, j, i] += r
 
 
-@jit(inline="always")
+@jit
 def _side(px, vx, L, code):
     """One horizontal coordinate after a move: (position, velocity, left).
 

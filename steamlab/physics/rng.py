@@ -22,7 +22,7 @@ _S31 = np.uint64(31)
 _INV_2_53 = 1.0 / 9007199254740992.0
 
 
-@jit(inline="always")
+@jit
 def mix64(z):
     """splitmix64 finaliser of the uint64 ``z`` (arithmetic wraps modulo 2**64)."""
     z = (z ^ (z >> _S30)) * _M1
@@ -30,7 +30,7 @@ def mix64(z):
     return z ^ (z >> _S31)
 
 
-@jit(inline="always")
+@jit
 def hash4(seed, step, cell, k):
     """64-bit hash of the four integer counters."""
     h = mix64(np.uint64(seed) + _GOLDEN)
@@ -39,7 +39,7 @@ def hash4(seed, step, cell, k):
     return mix64((h ^ np.uint64(k)) + _GOLDEN)
 
 
-@jit(inline="always")
+@jit
 def uniform(seed, step, cell, k):
     """Uniform float in [0, 1) with 53 random bits, a pure function of (seed, step, cell, k)."""
     return float(hash4(seed, step, cell, k) >> _S11) * _INV_2_53

@@ -31,14 +31,14 @@ R_V = 461.52  # specific gas constant of water vapour, J/(kg K) (IAPWS)
 T_0C = 273.15
 
 
-@jit(inline="always")
+@jit
 def buck_pressure(T):
     """Saturation vapour pressure over water (Pa) at T kelvin, Buck (1996)."""
     t = T - T_0C
     return 611.21 * math.exp((18.678 - t / 234.5) * (t / (257.14 + t)))
 
 
-@jit(inline="always")
+@jit
 def virial_b(T):
     """Specific second virial coefficient of water vapour (m^3/kg) at T kelvin (the 1975 correlation)."""
     r = 1500.0 / T
@@ -46,7 +46,7 @@ def virial_b(T):
     return 0.0015 / (1.0 + T / 10000.0) - 0.000942 * f2 - 0.0004882 * r
 
 
-@jit(inline="always")
+@jit
 def buck_density(T):
     """Saturation vapour density (kg/m^3) at T kelvin: Buck's pressure, real-gas density."""
     if T <= 150.0:  # far below where the law is meant: no vapour (and no overflow of exp(beta/T))
@@ -57,7 +57,7 @@ def buck_density(T):
     return 2.0 * x / (1.0 + math.sqrt(d if d > 0.0 else 0.0))
 
 
-@jit(inline="always")
+@jit
 def saturation_density(T, S_a, S_b, S_s, law=0):
     """Saturation vapour density at temperature T (scalar, in kernels): law 0 the thesis's
     S_a exp(-S_b / (T + S_s)), law 1 Buck's in SI (T in K, kg/m^3)."""

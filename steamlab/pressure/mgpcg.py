@@ -65,7 +65,7 @@ _MIN_COARSE = 2  # no level has an axis shorter than this (unless the grid has)
 # ---------------------------------------------------------------- transfers
 
 
-@jit(inline="always")
+@jit
 def prolong_weights(f, nc, lo, hi):
     """Fine cell f of an axis with nc coarse cells: (I, J, wI, wJ), value = wI c[I] + wJ c[J]."""
     f = np.int64(f)  # a prange index may be unsigned, and unsigned - signed is float in numba
@@ -84,7 +84,7 @@ def prolong_weights(f, nc, lo, hi):
     return big, other, 0.75, wo
 
 
-@jit(inline="always")
+@jit
 def restrict_weight(big, t, nc, lo, hi):
     """The t-th (0..3) fine cell that coarse cell ``big`` receives from, and its weight (P^T)."""
     nf = 2 * nc

@@ -60,3 +60,25 @@ def test_a_step_allocates_no_arrays(compose, extra):
         tracemalloc.stop()
     assert run.state.droplets.n > 0
     assert peak < 24_000, peak
+
+
+@pytest.mark.parametrize("given", [None, "ACTIVE"])
+def test_waiting_threads_sleep_unless_the_environment_says_otherwise(given):
+    """steamlab sets OMP_WAIT_POLICY=PASSIVE before numba starts its OpenMP threads
+    (docs/performance.md#sharing); a policy the user exported stays."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if given:
+        env["OMP_WAIT_POLICY"] = given
+    code = (
+        "import os, numba, numpy as np\n"
+        "from steamlab.bench.bandwidth import _triad\n"
+        "_triad(np.zeros(64), np.ones(64), np.ones(64), 2.0)\n"
+        "print(os.environ['OMP_WAIT_POLICY'], numba.threading_layer())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    policy, _layer = out.stdout.split()
+    assert policy == (given or "PASSIVE")
