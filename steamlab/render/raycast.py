@@ -479,7 +479,6 @@ def render_image(
     rows,
     out,
     trans,
-    has_solid,
     solid,
     solid_box,
     hs,
@@ -490,8 +489,9 @@ def render_image(
     Pinhole camera at ``cam`` with orthonormal (fwd, right, up), vertical half-angle
     tangent ``tan_half``, square pixels; ``sky[row]`` the background of each row.
     Rows are visited in the order ``rows`` (a permutation) so that each thread's
-    contiguous share of the loop spreads over the whole image.  ``has_solid`` False:
-    ``solid`` and the rest are not read and every ray is marched without solids.
+    contiguous share of the loop spreads over the whole image.  ``solid`` None: the rest
+    are not read and every ray is marched without solids (numba compiles a kernel for each
+    case, with the solid branch of :func:`march_ray` compiled away in the first).
     """
     H, W = trans.shape
     aspect = W / H
@@ -504,60 +504,34 @@ def render_image(
             dy = fwd[1] + sx * right[1] + sy * up[1]
             dz = fwd[2] + sx * right[2] + sy * up[2]
             inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-            if has_solid:
-                r, gg, b, T = march_ray(
-                    rho,
-                    tlight,
-                    h,
-                    occ,
-                    cam[0],
-                    cam[1],
-                    cam[2],
-                    dx * inv,
-                    dy * inv,
-                    dz * inv,
-                    ldir,
-                    light,
-                    ambient,
-                    water,
-                    g,
-                    sigma,
-                    albedo,
-                    step,
-                    min_t,
-                    sky[row, 0],
-                    sky[row, 1],
-                    sky[row, 2],
-                    solid,
-                    solid_box,
-                    hs,
-                    solid_color,
-                )
-            else:
-                r, gg, b, T = march_ray(
-                    rho,
-                    tlight,
-                    h,
-                    occ,
-                    cam[0],
-                    cam[1],
-                    cam[2],
-                    dx * inv,
-                    dy * inv,
-                    dz * inv,
-                    ldir,
-                    light,
-                    ambient,
-                    water,
-                    g,
-                    sigma,
-                    albedo,
-                    step,
-                    min_t,
-                    sky[row, 0],
-                    sky[row, 1],
-                    sky[row, 2],
-                )
+            r, gg, b, T = march_ray(
+                rho,
+                tlight,
+                h,
+                occ,
+                cam[0],
+                cam[1],
+                cam[2],
+                dx * inv,
+                dy * inv,
+                dz * inv,
+                ldir,
+                light,
+                ambient,
+                water,
+                g,
+                sigma,
+                albedo,
+                step,
+                min_t,
+                sky[row, 0],
+                sky[row, 1],
+                sky[row, 2],
+                solid,
+                solid_box,
+                hs,
+                solid_color,
+            )
             out[row, col, 0] = r
             out[row, col, 1] = gg
             out[row, col, 2] = b
@@ -863,8 +837,7 @@ class Raycast:
             self._rows,
             self.linear,
             self.transmittance,
-            self._has_solid,
-            self._solid,
+            self._solid if self._has_solid else None,
             self._solid_box,
             float(grid.h),
             self.solid_color,

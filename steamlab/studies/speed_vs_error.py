@@ -48,8 +48,14 @@ n are errors of the same problem and decrease with n as the scheme's order says.
 Errors (columns ``error`` = ``error_l2``, ``error_l1``, ``error_linf``) are relative:
 ||q - exact|| / ||exact|| in each norm (for drag, of the velocity error against the exact
 relative velocity; for pressure, of the face velocities against u_df).  ``seconds`` is the
-median of ``repeats`` timed calls (``time.perf_counter``), taken after the error run,
-which also compiles the kernels.  ``pareto`` marks the rows not dominated in (seconds,
+median of ``repeats`` timed calls (``time.perf_counter``), taken after the error runs,
+which also compile the kernels: the rows of one (kind, case, n), whose Pareto front they
+make, are timed in turn, one call each per round, so that a drift of the machine or the
+wake of a slow neighbour falls on all of them alike; ``seconds_spread`` is the interquartile
+range of a row's calls over their median, and ``relative`` its median over that of the
+default row of the same (kind, case, n), which a drift of the machine between two runs
+(on a shared cloud host, the same row can take twice as long an hour later) leaves alone.
+``pareto`` marks the rows not dominated in (seconds,
 error) within their (kind, case, n): no other row is at least as fast and as accurate
 and better in one of the two.  ``default`` marks the kind's default plugin with its
 config file's values.  A plugin that refuses the case (or fails) gets NaN and its
@@ -79,6 +85,8 @@ COLUMNS = (
     "error_l1",
     "error_linf",
     "seconds",
+    "seconds_spread",
+    "relative",
     "pareto",
     "default",
     "overrides",
@@ -121,16 +129,28 @@ def rel_errors(q: np.ndarray, exact: np.ndarray) -> dict[str, float]:
     }
 
 
-def median_seconds(call: Callable[[], object], repeats: int, reset: Callable[[], object] | None = None) -> float:
-    """Median wall-clock seconds of ``repeats`` calls; ``reset`` runs before each, untimed."""
-    times = []
-    for _ in range(max(1, repeats)):
-        if reset is not None:
-            reset()
+@dataclass
+class Timed:
+    """One call of a row's operation to time (``reset`` runs before each, untimed)."""
+
+    call: Callable[[], object]
+    reset: Callable[[], object] | None = None
+
+    def once(self) -> float:
+        if self.reset is not None:
+            self.reset()
         t0 = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+        self.call()
+        return time.perf_counter() - t0
+
+
+def time_in_turn(timed: list[Timed], repeats: int) -> list[list[float]]:
+    """Seconds of ``repeats`` calls of each, taken in rounds (each once per round, in order)."""
+    times: list[list[float]] = [[] for _ in timed]
+    for _ in range(max(1, repeats)):
+        for t, out in zip(timed, times):
+            out.append(t.once())
+    return times
 
 
 def pareto_front(seconds, error) -> np.ndarray:
@@ -192,7 +212,7 @@ def _rotate(vec, axis, angle):
 @dataclass
 class Result:
     errors: dict
-    seconds: float
+    timed: Timed
     note: str = ""
 
 
@@ -202,7 +222,7 @@ def _grid(n):
     return MacGrid(n, n, n, h=1.0 / n)
 
 
-def advection_rotating_gaussian(plugin, g, repeats: int) -> Result:
+def advection_rotating_gaussian(plugin, g) -> Result:
     """Quarter turn of a Gaussian by a solid-body rotation about the diagonal (module docstring)."""
     n = g.nx
     c = np.full(3, 0.5)
@@ -227,7 +247,7 @@ def advection_rotating_gaussian(plugin, g, repeats: int) -> Result:
         a, b = b, a
     errors = rel_errors(a, exact)
     out = np.empty_like(q)
-    secs = median_seconds(lambda: plugin.advect_scalar(g, q, u, v, w, dt, out), repeats)
+    secs = Timed(lambda: plugin.advect_scalar(g, q, u, v, w, dt, out))
     return Result(errors, secs, f"{steps} steps of dt={dt:.4g}")
 
 
@@ -240,7 +260,7 @@ def _taylor_green_grid(n):
     return MacGrid(m, m, m, h=1.0 / n, sides="wall", top="wall")
 
 
-def advection_taylor_green(plugin, g, repeats: int) -> Result:
+def advection_taylor_green(plugin, g) -> Result:
     """The inviscid Taylor-Green vortex advanced to t = 1 by self-advection and projection (module docstring)."""
     from steamlab.core.registry import build
 
@@ -263,14 +283,14 @@ def advection_taylor_green(plugin, g, repeats: int) -> Result:
         proj.project(g, u, v, w, dt, 1.0, p)
     errors = rel_errors(np.concatenate([u.ravel(), w.ravel()]), np.concatenate([u0.ravel(), w0.ravel()]))
     lost = 1.0 - (float((u * u).sum()) + float((w * w).sum())) / (float((u0 * u0).sum()) + float((w0 * w0).sum()))
-    secs = median_seconds(lambda: plugin.advect_velocity(g, u0, v0, w0, dt, bu, bv, bw, **kw), repeats)
+    secs = Timed(lambda: plugin.advect_velocity(g, u0, v0, w0, dt, bu, bv, bw, **kw))
     return Result(errors, secs, f"{steps} steps of dt={dt:.4g}; kinetic energy lost {lost:.3g}")
 
 
 advection_taylor_green.grid = _taylor_green_grid
 
 
-def diffusion_heat_kernel(plugin, g, repeats: int) -> Result:
+def diffusion_heat_kernel(plugin, g) -> Result:
     """A Gaussian against the heat kernel (module docstring)."""
     n = g.nx
     D, T, steps, s0 = 0.01, 0.3, 10, 0.08
@@ -287,7 +307,7 @@ def diffusion_heat_kernel(plugin, g, repeats: int) -> Result:
         a, b = b, a
     errors = rel_errors(a, exact)
     out = np.empty_like(q)
-    secs = median_seconds(lambda: plugin.diffuse(g, q, D, dt, out), repeats)
+    secs = Timed(lambda: plugin.diffuse(g, q, D, dt, out))
     return Result(
         errors, secs, f"{steps} steps of dt={dt:.4g}, D dt/h^2={D * dt * n * n:.3g}, iterations/sub-steps up to {sub}"
     )
@@ -314,7 +334,7 @@ def manufactured_velocity(g):
     return tuple(np.ascontiguousarray(a) for a in (u, v, w, phi))
 
 
-def pressure_manufactured_projection(plugin, g, repeats: int) -> Result:
+def pressure_manufactured_projection(plugin, g) -> Result:
     """Projection of u_df + grad phi (module docstring)."""
     from steamlab.kernels.mac import subtract_gradient
 
@@ -331,7 +351,7 @@ def pressure_manufactured_projection(plugin, g, repeats: int) -> Result:
     def reset():
         u[...], v[...], w[...], p[...] = us, vs, ws, 0.0
 
-    secs = median_seconds(lambda: plugin.project(g, u, v, w, dt, rho, p), repeats, reset)
+    secs = Timed(lambda: plugin.project(g, u, v, w, dt, rho, p), reset)
     perr = float(np.abs(p + phi).max() / np.abs(phi).max())
     return Result(
         errors,
@@ -344,7 +364,7 @@ def pressure_manufactured_projection(plugin, g, repeats: int) -> Result:
 DRAG_CASES = {"beta1_gravity": (1.0, (0.0, 0.0, -1.0)), "beta1.3": (1.3, (0.0, 0.0, 0.0))}
 
 
-def drag_case(beta: float, gravity, plugin, g, repeats: int) -> Result:
+def drag_case(beta: float, gravity, plugin, g) -> Result:
     """n^3 droplets relaxing toward a uniform air flow (module docstring)."""
     from steamlab.core.state import Droplets
 
@@ -378,12 +398,12 @@ def drag_case(beta: float, gravity, plugin, g, repeats: int) -> Result:
         s = (s0 ** (1 - beta) + (beta - 1) * C_D * T) ** (1 / (1 - beta))
         exact = r0 * (s / s0)
     errors = rel_errors(r, exact)
-    secs = median_seconds(lambda: plugin.update(d, g, u, v, w, dt, C_D, beta, tuple(gravity)), repeats, start)
+    secs = Timed(lambda: plugin.update(d, g, u, v, w, dt, C_D, beta, tuple(gravity)), start)
     return Result(errors, secs, f"{m} droplets, {steps} steps of dt={dt}, C_D dt={C_D * dt}")
 
 
 def cases(kind: str) -> dict[str, Callable]:
-    """The analytic cases of ``kind``: {case name: fn(plugin, grid, repeats) -> Result}."""
+    """The analytic cases of ``kind``: {case name: fn(plugin, grid) -> Result}."""
     if kind == "advection":
         return {"rotating_gaussian": advection_rotating_gaussian, "taylor_green": advection_taylor_green}
     if kind == "diffusion":
@@ -392,7 +412,7 @@ def cases(kind: str) -> dict[str, Callable]:
         return {"manufactured_projection": pressure_manufactured_projection}
     if kind == "drag":
         return {
-            name: (lambda plugin, g, repeats, _b=b, _gr=gr: drag_case(_b, _gr, plugin, g, repeats))
+            name: (lambda plugin, g, _b=b, _gr=gr: drag_case(_b, _gr, plugin, g))
             for name, (b, gr) in DRAG_CASES.items()
         }
     raise ValueError(f"no accuracy case for kind {kind!r}; kinds: {', '.join(KINDS)}")
@@ -446,11 +466,12 @@ def _overrides(kind: str, name: str, params: dict, base: dict) -> str:
 
 
 def measure(kind: str, sizes=(32, 64), repeats: int = 5, progress: Callable[[str], None] | None = None) -> list[dict]:
-    """Rows of the table for every registered plugin of ``kind`` (all variants, all cases, all sizes)."""
+    """Rows of the table for every registered plugin of ``kind`` (all variants, all cases, all sizes):
+    per (case, n), every row's error run, then their timed calls in turn (module docstring)."""
     from steamlab.core.registry import build, names
 
-    rows = []
     default = default_plugin(kind)
+    plugins = []
     for name in names(kind):
         try:
             base = config_params(kind, name)
@@ -466,9 +487,13 @@ def measure(kind: str, sizes=(32, 64), repeats: int = 5, progress: Callable[[str
             base_note = f"no config ({type(exc).__name__}); dataclass defaults"
         else:
             base_note = ""
-        for case, fn in cases(kind).items():
-            for label, params in variants(kind, name, base, case):
-                for n in sizes:
+        plugins.append((name, base, base_note))
+    rows = []
+    for case, fn in cases(kind).items():
+        for n in sizes:
+            group, timed = [], []
+            for name, base, base_note in plugins:
+                for label, params in variants(kind, name, base, case):
                     g = getattr(fn, "grid", _grid)(int(n))
                     row = {
                         "kind": kind,
@@ -480,25 +505,34 @@ def measure(kind: str, sizes=(32, 64), repeats: int = 5, progress: Callable[[str
                         "overrides": _overrides(kind, name, params, base),
                     }
                     try:
-                        plugin = build(kind, params, grid=g, dt=0.1)
-                        res = fn(plugin, g, repeats)
-                        row.update(
-                            res.errors, seconds=res.seconds, note="; ".join(x for x in (res.note, base_note) if x)
-                        )
+                        res = fn(build(kind, params, grid=g, dt=0.1), g)
+                        row.update(res.errors, note="; ".join(x for x in (res.note, base_note) if x))
+                        res.timed.once()  # the first call after the error run, untimed
+                        group.append(row)
+                        timed.append(res.timed)
                     except Exception as exc:  # a plugin that refuses the case is reported, not fatal
                         row.update(
                             error=math.nan,
                             error_l1=math.nan,
                             error_linf=math.nan,
                             seconds=math.nan,
+                            seconds_spread=math.nan,
+                            relative=math.nan,
                             note=f"{type(exc).__name__}: {exc}",
                         )
-                    rows.append(row)
-                    if progress is not None:
-                        progress(
-                            f"{kind}={name} {label} {case} n={n}: error {row['error']:.3g}, "
-                            f"{1e3 * row['seconds']:.3g} ms"
-                        )
+                        rows.append(row)
+            for row, times in zip(group, time_in_turn(timed, repeats)):
+                q1, med, q3 = np.percentile(times, [25, 50, 75])
+                row.update(seconds=float(med), seconds_spread=float((q3 - q1) / med) if med > 0 else math.nan)
+            ref = [r["seconds"] for r in group if r["default"]]
+            for row in group:
+                row["relative"] = row["seconds"] / ref[0] if ref and ref[0] > 0 else math.nan
+                rows.append(row)
+                if progress is not None:
+                    progress(
+                        f"{kind}={row['plugin']} {row['variant']} {case} n={n}: error {row['error']:.3g}, "
+                        f"{1e3 * row['seconds']:.3g} ms"
+                    )
     return rows
 
 
@@ -535,6 +569,8 @@ def to_dataset(df: pd.DataFrame):
             "error_l1": "relative L1 error",
             "error_linf": "relative max-norm error",
             "seconds": "median wall-clock seconds per call after warm-up",
+            "seconds_spread": "interquartile range of the timed calls over their median",
+            "relative": "seconds over those of the default row of the same (kind, case, n), timed in turn",
             "pareto": "1 if not dominated in (seconds, error) within (kind, case, n)",
             "default": "1 for the kind's default plugin with its config file's values",
         }.get(c, c)
@@ -589,14 +625,16 @@ def format_table(df: pd.DataFrame) -> str:
         lines += [
             f"## {kind}: {case}",
             "",
-            "| plugin | variant | n | rel. L2 error | rel. max error | ms per call | Pareto | default |",
-            "|---|---|---|---|---|---|---|---|",
+            "| plugin | variant | n | rel. L2 error | rel. max error | ms per call | spread | x default | Pareto "
+            "| default |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for _, r in part.sort_values(["n", "seconds"]).iterrows():
             ms = f"{1e3 * r['seconds']:.3g}" if np.isfinite(r["seconds"]) else "failed"
             lines.append(
                 f"| {r['plugin']} | {r['variant']} | {r['n']} | {r['error']:.3g} | {r['error_linf']:.3g} | "
-                f"{ms} | {'*' if r['pareto'] else ''} | {'default' if r['default'] else ''} |"
+                f"{ms} | {r.get('seconds_spread', math.nan):.2g} | {r.get('relative', math.nan):.3g} | "
+                f"{'*' if r['pareto'] else ''} | {'default' if r['default'] else ''} |"
             )
         lines.append("")
     return "\n".join(lines)
