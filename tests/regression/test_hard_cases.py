@@ -94,8 +94,12 @@ def test_alpha_dt_above_one_is_capped_and_conserves_water(compose):
 @pytest.mark.parametrize("scene", ["fig3_3", "fig3_4"])
 def test_strong_buoyancy_of_t_a_0_1_for_1000_steps(compose, scene):
     """T_a = 0.1 (Table 3.1's strong buoyancy) for 1000 steps on a small grid: the inviscid plume
-    speeds up to 10-25 cells per unit time in the first few hundred steps and then stays there
-    (measured: the maximum of steps 500-1000 is below that of steps 1-500); every field finite."""
+    speeds up to 10-30 cells per unit time in the first few hundred steps and then stays there,
+    every field finite.  Its maxima come in bursts whose timing is chaotic (a round-off change of
+    the pressure solve moved one of fig3_4's from before step 500 to after it), so the test bounds
+    every step's speed and compares means: the mean speed of the last 250 steps is no more than
+    1.25 times that of steps 250-500 (measured over 3000 steps: block means 11 to 28, maxima
+    below 35, no growth)."""
     run = build_run(compose(["grid.shape=[10,8,12]", "run.progress=false", "render=none", f"scene={scene}"]))
     st = run.stepper
     st.initialise()
@@ -104,9 +108,9 @@ def test_strong_buoyancy_of_t_a_0_1_for_1000_steps(compose, scene):
         st.step(0.1)
         speeds.append(dg.max_centre_speed(run.state.u, run.state.v, run.state.w))
     assert all(math.isfinite(x) for x in speeds)
-    first, second = max(speeds[:500]), max(speeds[500:])
-    assert second <= 1.25 * first, (first, second)  # no growth: bounded
-    assert first < 40.0
+    assert max(speeds) < 40.0, max(speeds)  # a CFL of at most 4 at dt = 0.1
+    early, late = np.mean(speeds[250:500]), np.mean(speeds[750:])
+    assert late <= 1.25 * early, (early, late)  # no growth
     for k in ("T", "qv", "u", "w"):
         assert np.isfinite(getattr(run.state, k)).all()
 
