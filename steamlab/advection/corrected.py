@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from steamlab.advection.semi_lagrangian import BACKTRACES, check_array
-from steamlab.advection.velocity import VelocityAdvection, face_count, velocity_bytes
+from steamlab.advection.velocity import VelocityAdvection, velocity_bytes
 from steamlab.core.protocols import EVERY_BOX
 from steamlab.kernels.backtrace import OFF_C, advect_linear, limit_to_departure
 from steamlab.kernels.interp import periodic_mask
@@ -30,7 +30,7 @@ class CorrectedScheme:
     @classmethod
     def memory_bytes(cls, params, grid, itemsize: int, **context) -> int:
         """Two scratch arrays per sample shape (cells, u, v, w) and the velocity's own (admission control)."""
-        return 2 * (grid.ncells + face_count(grid)) * itemsize + velocity_bytes(params, grid, itemsize, cls.plugin_name)
+        return 2 * (grid.ncells + grid.nfaces) * itemsize + velocity_bytes(params, grid, itemsize, cls.plugin_name)
 
     def __init__(self, params, grid=None, dtype=np.float64, **context) -> None:
         if params.backtrace not in BACKTRACES:

@@ -24,7 +24,7 @@ import numpy as np
 from numba import prange
 
 from steamlab.advection.semi_lagrangian import check_array
-from steamlab.advection.velocity import VelocityAdvection, face_count, velocity_bytes
+from steamlab.advection.velocity import VelocityAdvection, velocity_bytes
 from steamlab.core.protocols import ALL_SIDES, ALL_TOPS, Capabilities
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
@@ -190,7 +190,7 @@ class Muscl:
     @classmethod
     def memory_bytes(cls, params, grid, itemsize: int, **context) -> int:
         """The stage and flux arrays (two cell, three face shapes) and the velocity's (admission control)."""
-        own = (2 * grid.ncells + face_count(grid)) * itemsize + 8 * grid.nz
+        own = (2 * grid.ncells + grid.nfaces) * itemsize + 8 * grid.nz
         return own + velocity_bytes(params, grid, itemsize, "muscl")
 
     def __init__(self, params: MusclParams, grid=None, dtype=np.float64, **context) -> None:

@@ -22,8 +22,6 @@ difference of p).  Scratch arrays are allocated once per grid.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from steamlab.kernels.backtrace import OFF_U, OFF_V, OFF_W
@@ -69,16 +67,11 @@ def _scheme(name: str, params, grid, dtype):
     return scheme
 
 
-def face_count(grid) -> int:
-    """Samples of the three face arrays u, v, w together."""
-    return math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
-
-
 def velocity_bytes(params, grid, itemsize: int, owner: str) -> int:
     """Bytes :class:`VelocityAdvection` holds for plugin ``owner``: the trapezoidal rule's shifted
     velocity, and the scratch of another scheme than the owner (two arrays per face shape for
     maccormack and bfecc)."""
-    faces = face_count(grid)
+    faces = grid.nfaces
     shifted = faces * itemsize if params.velocity_pressure == "trapezoidal" else 0
     other = 2 * faces * itemsize if params.velocity not in (owner, "semi_lagrangian") else 0
     return shifted + other

@@ -24,6 +24,7 @@ one of ``WALL``, ``PERIODIC``, ``OPEN``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,6 +96,11 @@ class MacGrid:
     @property
     def ncells(self) -> int:
         return self.nx * self.ny * self.nz
+
+    @property
+    def nfaces(self) -> int:
+        """Samples of the three face arrays u, v, w together."""
+        return math.prod(self.shape_u) + math.prod(self.shape_v) + math.prod(self.shape_w)
 
     @property
     def cell_volume(self) -> float:

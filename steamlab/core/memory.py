@@ -3,7 +3,7 @@ allocated, against the memory this machine (or its cgroup) has available (docs/p
 
 The estimate counts every array a run keeps for its whole length: the State's fields and
 droplet arrays (at ``scene.max_particles``), the droplets' per-cell bookkeeping, the force
-terms' work arrays, each plugin's workspace (its class's ``memory_bytes(params, grid,
+terms' work arrays ("physics"), each plugin's workspace (its class's ``memory_bytes(params, grid,
 itemsize)``; a plugin without one counts 0), the renderer's buffers and the output scratch.
 Python, numba's compiled code and the compiler itself are not in it: they are in the
 ``RESERVE`` kept free beside it.
@@ -11,7 +11,6 @@ Python, numba's compiled code and the compiler itself are not in it: they are in
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 
@@ -71,7 +70,7 @@ def estimate_bytes(cfg) -> dict[str, int]:
     grid = MacGrid.from_shape(g.shape, g.h, g.sides, g.top)
     s = np.dtype(str(cfg.run.precision)).itemsize
     cells = grid.ncells
-    faces = math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+    faces = grid.nfaces
     terms = sc.terms
     out: dict[str, int] = {}
     out["fields"] = (6 * cells + 2 * faces) * s  # T, qv and their buffers, steam, p; u, v, w and theirs

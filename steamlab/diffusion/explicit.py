@@ -142,7 +142,7 @@ class Explicit:
     @classmethod
     def memory_bytes(cls, params, grid, itemsize: int, viscous: bool = False, **context) -> int:
         """The scalars' scratch (float64 cells) and, with viscosity, one per face shape (admission control)."""
-        faces = math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+        faces = grid.nfaces
         return 8 * grid.ncells + (faces * itemsize if viscous else 0)
 
     def __init__(self, params: ExplicitParams, grid=None, dt=None, solids=None, **context) -> None:

@@ -127,7 +127,7 @@ class Implicit:
     def memory_bytes(cls, params, grid, itemsize: int, viscous: bool = False, plates: bool = False, **context) -> int:
         """Seven float64 CG arrays per shape and active region: the scalars' (two when plates make
         T's and qv's regions differ) and, with viscosity, each face shape's (admission control)."""
-        faces = math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+        faces = grid.nfaces
         return 56 * (grid.ncells * (2 if plates else 1) + (faces if viscous else 0))
 
     def __init__(self, params: ImplicitParams, grid=None, dt=None, **context) -> None:

@@ -361,7 +361,7 @@ class MaskedMic0(Projection):
     @classmethod
     def memory_bytes(cls, params, grid: MacGrid, itemsize: int, solids: bool = False, **context) -> int:
         """The workspace, and the open-face masks (uint8) it makes for itself in a box without solids."""
-        own = 0 if solids else grid.ncells + math.prod(grid.shape_u) + math.prod(grid.shape_v) + math.prod(grid.shape_w)
+        own = 0 if solids else grid.ncells + grid.nfaces
         return super().memory_bytes(params, grid, itemsize) + own
 
     def __init__(self, params: MaskedMic0Params, grid: MacGrid | None = None, solids: Solids | None = None, **context):
