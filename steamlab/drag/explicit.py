@@ -17,15 +17,16 @@ from numba import prange
 
 from steamlab.core.registry import register
 from steamlab.drag.exponential import check_drag_args, drag_rate, run_kernel
-from steamlab.kernels.interp import sample_velocity, velocity_clamped
+from steamlab.kernels.interp import flat, sample_velocity, velocity_clamped
 from steamlab.kernels.jit import jit
 
 
 @jit(parallel=True)
 def _explicit_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz, per):
+    fu, fv, fw = flat(u), flat(v), flat(w)
     for p in prange(n):
         if per == 0:
-            ax, ay, az = velocity_clamped(u, v, w, x[p], y[p], z[p], inv_h)
+            ax, ay, az = velocity_clamped(fu, fv, fw, x[p], y[p], z[p], inv_h)
         else:
             ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h, per)
         rx = vx[p] - ax

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from numba import prange
 
 from steamlab.core.registry import register
-from steamlab.kernels.interp import periodic_mask, sample_velocity, velocity_clamped
+from steamlab.kernels.interp import flat, periodic_mask, sample_velocity, velocity_clamped
 from steamlab.kernels.jit import jit
 
 
@@ -36,9 +36,10 @@ def drag_rate(rx, ry, rz, C_D, beta):
 
 @jit(parallel=True)
 def _exponential_kernel(x, y, z, vx, vy, vz, n, u, v, w, inv_h, dt, C_D, beta, gx, gy, gz, per):
+    fu, fv, fw = flat(u), flat(v), flat(w)
     for p in prange(n):
         if per == 0:
-            ax, ay, az = velocity_clamped(u, v, w, x[p], y[p], z[p], inv_h)
+            ax, ay, az = velocity_clamped(fu, fv, fw, x[p], y[p], z[p], inv_h)
         else:
             ax, ay, az = sample_velocity(u, v, w, x[p], y[p], z[p], inv_h, per)
         rx = vx[p] - ax

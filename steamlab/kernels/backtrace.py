@@ -14,7 +14,14 @@ from __future__ import annotations
 import numba
 
 from steamlab.kernels.cubic import sample_monotone_cubic
-from steamlab.kernels.interp import axis_index, clamp_index, sample_linear, sample_velocity, trilinear_clamped
+from steamlab.kernels.interp import (
+    axis_index,
+    clamp_index,
+    flat,
+    sample_linear,
+    sample_velocity,
+    trilinear_clamped,
+)
 from steamlab.kernels.jit import jit
 
 # Sample offsets (in cells) of the cell centres and of the u, v, w faces.
@@ -55,29 +62,30 @@ def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2, per=0):
 
 
 @jit(inline="always")
-def departure_clamped(u, v, w, x, y, z, s, rk2):
+def departure_clamped(fu, fv, fw, x, y, z, s, rk2):
     """The unclipped departure point (cells) of the sample at (x, y, z), as :func:`departure`
-    for a box without periodic sides (the velocity samples clamped to the arrays)."""
-    vx = trilinear_clamped(u, x, y - 0.5, z - 0.5)
-    vy = trilinear_clamped(v, x - 0.5, y, z - 0.5)
-    vz = trilinear_clamped(w, x - 0.5, y - 0.5, z)
+    for a box without periodic sides (the velocity samples clamped to the arrays, given in their
+    :func:`~steamlab.kernels.interp.flat` form)."""
+    vx = trilinear_clamped(fu, x, y - 0.5, z - 0.5)
+    vy = trilinear_clamped(fv, x - 0.5, y, z - 0.5)
+    vz = trilinear_clamped(fw, x - 0.5, y - 0.5, z)
     if rk2:
         xm = x - 0.5 * s * vx
         ym = y - 0.5 * s * vy
         zm = z - 0.5 * s * vz
-        vx = trilinear_clamped(u, xm, ym - 0.5, zm - 0.5)
-        vy = trilinear_clamped(v, xm - 0.5, ym, zm - 0.5)
-        vz = trilinear_clamped(w, xm - 0.5, ym - 0.5, zm)
+        vx = trilinear_clamped(fu, xm, ym - 0.5, zm - 0.5)
+        vy = trilinear_clamped(fv, xm - 0.5, ym, zm - 0.5)
+        vz = trilinear_clamped(fw, xm - 0.5, ym - 0.5, zm)
     return x - s * vx, y - s * vy, z - s * vz
 
 
 @jit(inline="always")  # called from a prange body: as a separate function it runs 2x slower
-def _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k):
+def _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k):
     nj, ni = out.shape[1], out.shape[2]
     for j in range(nj):
         for i in range(ni):
-            xr, yr, zr = departure_clamped(u, v, w, i + ox, j + oy, k + oz, s, rk2)
-            out[k, j, i] = trilinear_clamped(q, clip(xr, lx) - ox, clip(yr, ly) - oy, clip(zr, lz) - oz)
+            xr, yr, zr = departure_clamped(fu, fv, fw, i + ox, j + oy, k + oz, s, rk2)
+            out[k, j, i] = trilinear_clamped(fq, clip(xr, lx) - ox, clip(yr, ly) - oy, clip(zr, lz) - oz)
 
 
 # Separate kernels rather than one with flags: a run compiles only the interpolation and the
@@ -98,8 +106,9 @@ def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0,
 @jit(parallel=True)
 def _advect_linear_walls(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
     """:func:`advect_linear` in a box without periodic sides or inflow (the fast path)."""
+    fq, fu, fv, fw = flat(q), flat(u), flat(v), flat(w)
     for k in numba.prange(out.shape[0]):
-        _advect_rows_clamped(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, k)
+        _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k)
 
 
 @jit(parallel=True)

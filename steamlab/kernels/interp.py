@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from steamlab.kernels.jit import jit
 
 
@@ -86,33 +88,54 @@ def sample_velocity(u, v, w, x, y, z, inv_h, per=0):
 
 
 # ---- walls only (no periodic axis): the same arithmetic as sample_linear (bit for bit), small
-# enough for numba to inline whole into a prange body, where it runs about 4x faster.
+# enough for numba to inline whole into a prange body, where it runs about 4x faster.  The field
+# is read in its flat form (:func:`flat`) with unsigned offsets: numba then skips the
+# negative-index wrap of every load and the strides are the shape's, about 1.35x faster again
+# than indexing the 3-d array (interleaved A/B, docs/performance.md#faster).
+
+
+@jit
+def flat(q):
+    """(the C-ordered samples of ``q`` as one row, nz, ny, nx): the form the clamped samplers read."""
+    nz, ny, nx = q.shape
+    return q.reshape(nz * ny * nx), nz, ny, nx
 
 
 @jit(inline="always")
-def trilinear_clamped(q, fx, fy, fz):
-    """Trilinear value of ``q`` at fractional indices (fx, fy, fz), clamped to the samples."""
-    nz, ny, nx = q.shape
-    i0, i1, tx = _clamped(fx, nx)
-    j0, j1, ty = _clamped(fy, ny)
-    k0, k1, tz = _clamped(fz, nz)
-    c00 = q[k0, j0, i0] * (1.0 - tx) + q[k0, j0, i1] * tx
-    c10 = q[k0, j1, i0] * (1.0 - tx) + q[k0, j1, i1] * tx
-    c01 = q[k1, j0, i0] * (1.0 - tx) + q[k1, j0, i1] * tx
-    c11 = q[k1, j1, i0] * (1.0 - tx) + q[k1, j1, i1] * tx
+def trilinear_clamped(f, fx, fy, fz):
+    """Trilinear value of the field ``f`` = :func:`flat` (q) at fractional indices (fx, fy, fz),
+    clamped to the samples."""
+    q, nz, ny, nx = f
+    i0, tx = clamp_index(fx, nx)
+    j0, ty = clamp_index(fy, ny)
+    k0, tz = clamp_index(fz, nz)
+    row = np.uint64(nx)
+    plane = np.uint64(nx * ny)
+    di = np.uint64(1 if nx > 1 else 0)  # one sample along an axis: i1 = i0
+    dj = row if ny > 1 else np.uint64(0)
+    dk = plane if nz > 1 else np.uint64(0)
+    a = np.uint64(k0) * plane + np.uint64(j0) * row + np.uint64(i0)
+    b = a + dj
+    c = a + dk
+    d = b + dk
+    c00 = q[a] * (1.0 - tx) + q[a + di] * tx
+    c10 = q[b] * (1.0 - tx) + q[b + di] * tx
+    c01 = q[c] * (1.0 - tx) + q[c + di] * tx
+    c11 = q[d] * (1.0 - tx) + q[d + di] * tx
     c0 = c00 * (1.0 - ty) + c10 * ty
     c1 = c01 * (1.0 - ty) + c11 * ty
     return c0 * (1.0 - tz) + c1 * tz
 
 
 @jit(inline="always")
-def velocity_clamped(u, v, w, x, y, z, inv_h):
-    """:func:`sample_velocity` for a box without periodic sides, bit for bit."""
+def velocity_clamped(fu, fv, fw, x, y, z, inv_h):
+    """:func:`sample_velocity` for a box without periodic sides, bit for bit; ``fu``, ``fv``, ``fw``
+    the face velocities in their :func:`flat` form."""
     fx = x * inv_h
     fy = y * inv_h
     fz = z * inv_h
     return (
-        trilinear_clamped(u, fx - 0.0, fy - 0.5, fz - 0.5),
-        trilinear_clamped(v, fx - 0.5, fy - 0.0, fz - 0.5),
-        trilinear_clamped(w, fx - 0.5, fy - 0.5, fz - 0.0),
+        trilinear_clamped(fu, fx - 0.0, fy - 0.5, fz - 0.5),
+        trilinear_clamped(fv, fx - 0.5, fy - 0.0, fz - 0.5),
+        trilinear_clamped(fw, fx - 0.5, fy - 0.5, fz - 0.0),
     )

@@ -9,7 +9,7 @@ import pytest
 from steamlab.advection.muscl import TINY, Muscl, MusclParams
 from steamlab.core.grid import MacGrid
 from steamlab.kernels.backtrace import OFF_C, OFF_U, OFF_V, OFF_W, advect_linear, departure
-from steamlab.kernels.interp import sample_linear, sample_velocity, velocity_clamped
+from steamlab.kernels.interp import flat, sample_linear, sample_velocity, velocity_clamped
 
 
 @numba.njit
@@ -65,7 +65,7 @@ def test_muscl_flushes_only_values_below_tiny_and_keeps_mass():
 @numba.njit
 def _both_samplers(u, v, w, pts, inv_h, out_fast, out_ref):
     for p in range(pts.shape[0]):
-        a = velocity_clamped(u, v, w, pts[p, 0], pts[p, 1], pts[p, 2], inv_h)
+        a = velocity_clamped(flat(u), flat(v), flat(w), pts[p, 0], pts[p, 1], pts[p, 2], inv_h)
         b = sample_velocity(u, v, w, pts[p, 0], pts[p, 1], pts[p, 2], inv_h, 0)
         for c in range(3):
             out_fast[p, c] = a[c]
