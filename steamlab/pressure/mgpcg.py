@@ -112,6 +112,12 @@ def _restrict_xy_slab(r, t1, t2, k, bx, by):
     nyc, nxc = t2.shape[1], t2.shape[2]
     for j in range(ny):
         for big in range(nxc):
+            if 0 < big < nxc - 1:  # the interior's fixed weights, in restrict_weight's order (bit for bit)
+                f = 2 * big - 1
+                t1[k, j, big] = ((0.25 * r[k, j, f] + 0.75 * r[k, j, f + 1]) + 0.75 * r[k, j, f + 2]) + 0.25 * r[
+                    k, j, f + 3
+                ]
+                continue
             acc = 0.0
             for t in range(4):
                 f, w = restrict_weight(big, t, nxc, bx, bx)

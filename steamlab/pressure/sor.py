@@ -117,7 +117,9 @@ def _relax_row(x, b, d, inv_d, omega, k, j, i0, bx, by, bt, reverse):
 def _colour_slab(x, b, d, inv_d, omega, k, bx, by, bt, colour, reverse):
     ny = x.shape[1]
     for jj in range(ny):
-        j = ny - 1 - jj if reverse else jj
+        # The rows of one colour are independent but for rows 0 and ny - 1 across an odd periodic
+        # side, so reverse moves only the last row first; all rows backwards ran 2x slower.
+        j = (ny - 1 if jj == 0 else jj - 1) if reverse else jj
         _relax_row(x, b, d, inv_d, omega, k, j, (colour + j + k) & 1, bx, by, bt, reverse)
 
 
@@ -135,9 +137,10 @@ def _colour_ser(x, b, d, inv_d, omega, bx, by, bt, colour, reverse):
 
 @jit
 def colour_pass(x, b, d, inv_d, omega, bx, by, bt, colour, reverse):
-    """Relax every cell with (i + j + k) % 2 == colour in place; ``reverse`` visits each slab's
-    rows (and the end cells of a row) in the opposite order, so that a reverse pass is the
-    adjoint of a forward one also where a colour touches itself across an odd periodic side.
+    """Relax every cell with (i + j + k) % 2 == colour in place; ``reverse`` relaxes, in each
+    slab, the last row before the first (and the end cells of a row in the opposite order): the
+    only pairs of one colour that are neighbours, across an odd periodic side, so that a reverse
+    pass is the adjoint of a forward one there too.
     The slabs of one colour are independent: parallel over k (serial on small grids)."""
     if x.size <= SERIAL_CELLS:
         _colour_ser(x, b, d, inv_d, omega, bx, by, bt, colour, reverse)
