@@ -18,6 +18,7 @@ from steamlab.kernels.interp import (
     axis_index,
     clamp_index,
     flat,
+    lattice_velocity,
     sample_linear,
     sample_velocity,
     trilinear_clamped,
@@ -62,13 +63,12 @@ def departure(u, v, w, x, y, z, s, lx, ly, lz, rk2, per=0):
 
 
 @jit(inline="always")
-def departure_clamped(fu, fv, fw, x, y, z, s, rk2):
-    """The unclipped departure point (cells) of the sample at (x, y, z), as :func:`departure`
-    for a box without periodic sides (the velocity samples clamped to the arrays, given in their
+def departure_clamped(fu, fv, fw, x, y, z, s, rk2, lattice, k, j, i):
+    """The unclipped departure point (cells) of sample (i, j, k) of ``lattice`` (as in
+    :func:`~steamlab.kernels.interp.lattice_velocity`) at (x, y, z), as :func:`departure` for a box
+    without periodic sides (the velocity samples clamped to the arrays, given in their
     :func:`~steamlab.kernels.interp.flat` form)."""
-    vx = trilinear_clamped(fu, x, y - 0.5, z - 0.5)
-    vy = trilinear_clamped(fv, x - 0.5, y, z - 0.5)
-    vz = trilinear_clamped(fw, x - 0.5, y - 0.5, z)
+    vx, vy, vz = lattice_velocity(fu, fv, fw, lattice, k, j, i)
     if rk2:
         xm = x - 0.5 * s * vx
         ym = y - 0.5 * s * vy
@@ -80,11 +80,11 @@ def departure_clamped(fu, fv, fw, x, y, z, s, rk2):
 
 
 @jit(inline="always")  # called from a prange body: as a separate function it runs 2x slower
-def _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k):
+def _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k, lattice):
     nj, ni = out.shape[1], out.shape[2]
     for j in range(nj):
         for i in range(ni):
-            xr, yr, zr = departure_clamped(fu, fv, fw, i + ox, j + oy, k + oz, s, rk2)
+            xr, yr, zr = departure_clamped(fu, fv, fw, i + ox, j + oy, k + oz, s, rk2, lattice, k, j, i)
             out[k, j, i] = trilinear_clamped(fq, clip(xr, lx) - ox, clip(yr, ly) - oy, clip(zr, lz) - oz)
 
 
@@ -107,8 +107,9 @@ def advect_linear(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per=0, opn=0,
 def _advect_linear_walls(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out):
     """:func:`advect_linear` in a box without periodic sides or inflow (the fast path)."""
     fq, fu, fv, fw = flat(q), flat(u), flat(v), flat(w)
+    lattice = 0 if ox == 0.0 else (1 if oy == 0.0 else (2 if oz == 0.0 else 3))  # offsets: one of OFF_*
     for k in numba.prange(out.shape[0]):
-        _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k)
+        _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k, lattice)
 
 
 @jit(parallel=True)

@@ -139,3 +139,80 @@ def velocity_clamped(fu, fv, fw, x, y, z, inv_h):
         trilinear_clamped(fv, fx - 0.5, fy - 0.0, fz - 0.5),
         trilinear_clamped(fw, fx - 0.5, fy - 0.5, fz - 0.0),
     )
+
+
+@jit(inline="always")
+def _mean2(q, a, b):
+    """(q[a] + q[b]) / 2 as trilinear_clamped weighs a half-way point: q[a] 0.5 + q[b] 0.5."""
+    return q[a] * 0.5 + q[b] * 0.5
+
+
+@jit(inline="always")
+def _half(f, n):
+    """The two samples (clamped to [0, n - 1]) either side of the half-way index f + 1/2."""
+    lo = f if f > 0 else 0
+    hi = f + 1 if f + 1 < n else n - 1
+    return np.uint64(min(lo, n - 1)), np.uint64(max(hi, 0))
+
+
+@jit(inline="always")
+def lattice_velocity(fu, fv, fw, lattice, k, j, i):
+    """The air velocity at sample (i, j, k) of a MAC lattice (0, 1, 2: the u, v, w faces; 3: the
+    cell centres), the face velocities in their :func:`flat` form: the component on its own faces
+    read, the others the means of the 2 or 4 faces around, in :func:`trilinear_clamped`'s order
+    of operations, so that for finite velocities it is bit for bit :func:`velocity_clamped` at the
+    sample, with 7 of its 24 reads and no index clamping of a general point (walls only)."""
+    u, uz, uy, ux = fu
+    v, vz, vy, vx = fv
+    w, wz, wy, wx = fw
+    k = np.int64(k)
+    j = np.int64(j)
+    i = np.int64(i)
+    if lattice == 0:  # u face (i, j + 1/2, k + 1/2)
+        a = u[(k * uy + j) * ux + i]
+        i0, i1 = _half(i - 1, vx)
+        rv = np.uint64(k * vy * vx)
+        b = (
+            _mean2(v, rv + np.uint64(j * vx) + i0, rv + np.uint64(j * vx) + i1) * 0.5
+            + _mean2(v, rv + np.uint64((j + 1) * vx) + i0, rv + np.uint64((j + 1) * vx) + i1) * 0.5
+        )
+        i0, i1 = _half(i - 1, wx)
+        rw = np.uint64(j * wx)
+        c = (
+            _mean2(w, np.uint64(k * wy * wx) + rw + i0, np.uint64(k * wy * wx) + rw + i1) * 0.5
+            + _mean2(w, np.uint64((k + 1) * wy * wx) + rw + i0, np.uint64((k + 1) * wy * wx) + rw + i1) * 0.5
+        )
+        return a, b, c
+    if lattice == 1:  # v face (i + 1/2, j, k + 1/2)
+        j0, j1 = _half(j - 1, uy)
+        r0 = np.uint64(k * uy * ux + i) + j0 * np.uint64(ux)
+        r1 = np.uint64(k * uy * ux + i) + j1 * np.uint64(ux)
+        a = _mean2(u, r0, r0 + np.uint64(1)) * 0.5 + _mean2(u, r1, r1 + np.uint64(1)) * 0.5
+        b = v[(k * vy + j) * vx + i]
+        j0, j1 = _half(j - 1, wy)
+        p0 = np.uint64(k * wy * wx) + np.uint64(i)
+        p1 = np.uint64((k + 1) * wy * wx) + np.uint64(i)
+        c = (
+            _mean2(w, p0 + j0 * np.uint64(wx), p0 + j1 * np.uint64(wx)) * 0.5
+            + _mean2(w, p1 + j0 * np.uint64(wx), p1 + j1 * np.uint64(wx)) * 0.5
+        )
+        return a, b, c
+    if lattice == 2:  # w face (i + 1/2, j + 1/2, k)
+        k0, k1 = _half(k - 1, uz)
+        ru = np.uint64(j * ux + i)
+        a = (
+            _mean2(u, k0 * np.uint64(uy * ux) + ru, k0 * np.uint64(uy * ux) + ru + np.uint64(1)) * 0.5
+            + _mean2(u, k1 * np.uint64(uy * ux) + ru, k1 * np.uint64(uy * ux) + ru + np.uint64(1)) * 0.5
+        )
+        k0, k1 = _half(k - 1, vz)
+        rv = np.uint64(j * vx + i)
+        b = (
+            _mean2(v, k0 * np.uint64(vy * vx) + rv, k0 * np.uint64(vy * vx) + rv + np.uint64(vx)) * 0.5
+            + _mean2(v, k1 * np.uint64(vy * vx) + rv, k1 * np.uint64(vy * vx) + rv + np.uint64(vx)) * 0.5
+        )
+        c = w[(k * wy + j) * wx + i]
+        return a, b, c
+    ru = np.uint64((k * uy + j) * ux + i)  # cell centre (i + 1/2, j + 1/2, k + 1/2)
+    rv = np.uint64((k * vy + j) * vx + i)
+    rw = np.uint64((k * wy + j) * wx + i)
+    return _mean2(u, ru, ru + np.uint64(1)), _mean2(v, rv, rv + np.uint64(vx)), _mean2(w, rw, rw + np.uint64(wy * wx))
