@@ -248,7 +248,6 @@ class Muscl:
         bx, by, bt = grid.codes
         opn = inflow is not None and bx == 2
         inflow_v = float(inflow) if opn else 0.0
-        self.cur[...] = q
         src = q
         for m in range(n):  # SSP-RK2: q1 = q + h L(q); q_new = q/2 + (q1 + h L(q1))/2
             fx, fy, fz = self.fx, self.fy, self.fz
