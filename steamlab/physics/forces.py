@@ -182,45 +182,93 @@ def _d(a, k, j, i, axis, inv_h, px, py):
     return (a[hi, j, i] - a[lo, j, i]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
 
 
+@jit(inline="always")
+def _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, i):
+    a = _d(cz, k, j, i, 1, inv_h, px, py) - _d(cy, k, j, i, 2, inv_h, px, py)
+    b = _d(cx, k, j, i, 2, inv_h, px, py) - _d(cz, k, j, i, 0, inv_h, px, py)
+    c = _d(cy, k, j, i, 0, inv_h, px, py) - _d(cx, k, j, i, 1, inv_h, px, py)
+    ox[k, j, i] = a
+    oy[k, j, i] = b
+    oz[k, j, i] = c
+    mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
+
+
+# The interior rows run without _d's end cases (the same arithmetic: central differences
+# (a[+1] - a[-1]) * inv_h * 0.5, bit for bit), which LLVM vectorises: about 3x faster.
+
+
 @jit(parallel=True)
 def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py):
+    """omega = curl of the centre velocity (1/time) and |omega|, by central differences."""
     nz, ny, nx = cx.shape
-    for k in prange(nz):
+    for kp in prange(nz):
+        k = np.int64(kp)
         for j in range(ny):
-            for i in range(nx):
-                a = _d(cz, k, j, i, 1, inv_h, px, py) - _d(cy, k, j, i, 2, inv_h, px, py)
-                b = _d(cx, k, j, i, 2, inv_h, px, py) - _d(cz, k, j, i, 0, inv_h, px, py)
-                c = _d(cy, k, j, i, 0, inv_h, px, py) - _d(cx, k, j, i, 1, inv_h, px, py)
+            if not (0 < k < nz - 1 and 0 < j < ny - 1 and nx > 2):
+                for i in range(nx):
+                    _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, i)
+                continue
+            _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, 0)
+            for i in range(1, nx - 1):
+                a = (cz[k, j + 1, i] - cz[k, j - 1, i]) * inv_h * 0.5 - (
+                    cy[k + 1, j, i] - cy[k - 1, j, i]
+                ) * inv_h * 0.5
+                b = (cx[k + 1, j, i] - cx[k - 1, j, i]) * inv_h * 0.5 - (
+                    cz[k, j, i + 1] - cz[k, j, i - 1]
+                ) * inv_h * 0.5
+                c = (cy[k, j, i + 1] - cy[k, j, i - 1]) * inv_h * 0.5 - (
+                    cx[k, j + 1, i] - cx[k, j - 1, i]
+                ) * inv_h * 0.5
                 ox[k, j, i] = a
                 oy[k, j, i] = b
                 oz[k, j, i] = c
                 mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
+            _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, nx - 1)
+
+
+@jit(inline="always")
+def _confinement(ex, ey, ez, a, b, c, eps_h):
+    """eps h (N x omega) with N = grad|omega| / |grad|omega|| (0 where the gradient vanishes)."""
+    norm = np.sqrt(ex * ex + ey * ey + ez * ez)
+    if norm > 1e-30:
+        ex /= norm
+        ey /= norm
+        ez /= norm
+    else:
+        ex = 0.0
+        ey = 0.0
+        ez = 0.0
+    return eps_h * (ey * c - ez * b), eps_h * (ez * a - ex * c), eps_h * (ex * b - ey * a)
+
+
+@jit(inline="always")
+def _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, i):
+    ex = _d(mag, k, j, i, 0, inv_h, px, py)
+    ey = _d(mag, k, j, i, 1, inv_h, px, py)
+    ez = _d(mag, k, j, i, 2, inv_h, px, py)
+    fx[k, j, i], fy[k, j, i], fz[k, j, i] = _confinement(ex, ey, ez, ox[k, j, i], oy[k, j, i], oz[k, j, i], eps_h)
 
 
 @jit(parallel=True)
 def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py):
+    """The confinement force at the cell centres (length / time^2) from omega and |omega|."""
     nz, ny, nx = mag.shape
-    for k in prange(nz):
+    for kp in prange(nz):
+        k = np.int64(kp)
         for j in range(ny):
-            for i in range(nx):
-                ex = _d(mag, k, j, i, 0, inv_h, px, py)
-                ey = _d(mag, k, j, i, 1, inv_h, px, py)
-                ez = _d(mag, k, j, i, 2, inv_h, px, py)
-                norm = np.sqrt(ex * ex + ey * ey + ez * ez)
-                if norm > 1e-30:
-                    ex /= norm
-                    ey /= norm
-                    ez /= norm
-                else:
-                    ex = 0.0
-                    ey = 0.0
-                    ez = 0.0
-                a = ox[k, j, i]
-                b = oy[k, j, i]
-                c = oz[k, j, i]
-                fx[k, j, i] = eps_h * (ey * c - ez * b)
-                fy[k, j, i] = eps_h * (ez * a - ex * c)
-                fz[k, j, i] = eps_h * (ex * b - ey * a)
+            if not (0 < k < nz - 1 and 0 < j < ny - 1 and nx > 2):
+                for i in range(nx):
+                    _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, i)
+                continue
+            _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, 0)
+            for i in range(1, nx - 1):
+                ex = (mag[k, j, i + 1] - mag[k, j, i - 1]) * inv_h * 0.5
+                ey = (mag[k, j + 1, i] - mag[k, j - 1, i]) * inv_h * 0.5
+                ez = (mag[k + 1, j, i] - mag[k - 1, j, i]) * inv_h * 0.5
+                fx[k, j, i], fy[k, j, i], fz[k, j, i] = _confinement(
+                    ex, ey, ez, ox[k, j, i], oy[k, j, i], oz[k, j, i], eps_h
+                )
+            _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, nx - 1)
 
 
 @jit(parallel=True)
