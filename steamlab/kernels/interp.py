@@ -87,11 +87,12 @@ def sample_velocity(u, v, w, x, y, z, inv_h, per=0):
     return ux, uy, uz
 
 
-# ---- walls only (no periodic axis): the same arithmetic as sample_linear (bit for bit), small
-# enough for numba to inline whole into a prange body, where it runs about 4x faster.  The field
-# is read in its flat form (:func:`flat`) with unsigned offsets: numba then skips the
-# negative-index wrap of every load and the strides are the shape's, about 1.35x faster again
-# than indexing the 3-d array (interleaved A/B, docs/performance.md#faster).
+# ---- walls only (no periodic axis): the same arithmetic as sample_linear (bit for bit), without
+# its wrap-around logic, about 4x faster.  The field is read in its flat form (:func:`flat`) with
+# unsigned offsets: numba then skips the negative-index wrap of every load and the strides are the
+# shape's, about 1.35x faster again than indexing the 3-d array.  These samplers are plain
+# functions that LLVM inlines: numba-IR inlining ran no faster here and compiled the back-trace
+# twice as long (interleaved A/B, docs/performance.md#faster).
 
 
 @jit
@@ -101,7 +102,7 @@ def flat(q):
     return q.reshape(nz * ny * nx), nz, ny, nx
 
 
-@jit(inline="always")
+@jit
 def trilinear_clamped(f, fx, fy, fz):
     """Trilinear value of the field ``f`` = :func:`flat` (q) at fractional indices (fx, fy, fz),
     clamped to the samples."""
@@ -155,7 +156,7 @@ def _half(f, n):
     return np.uint64(min(lo, n - 1)), np.uint64(max(hi, 0))
 
 
-@jit(inline="always")
+@jit
 def lattice_velocity(fu, fv, fw, lattice, k, j, i):
     """The air velocity at sample (i, j, k) of a MAC lattice (0, 1, 2: the u, v, w faces; 3: the
     cell centres), the face velocities in their :func:`flat` form: the component on its own faces

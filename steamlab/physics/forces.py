@@ -182,6 +182,14 @@ def _d(a, k, j, i, axis, inv_h, px, py):
     return (a[hi, j, i] - a[lo, j, i]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
 
 
+@jit
+def _interior(k, j, nz, ny, nx):
+    """[lo, hi): the cells of row (k, j) whose differences are all central (none: lo = hi = nx)."""
+    if 0 < k < nz - 1 and 0 < j < ny - 1 and nx > 2:
+        return 1, nx - 1
+    return nx, nx
+
+
 @jit(inline="always")
 def _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, i):
     a = _d(cz, k, j, i, 1, inv_h, px, py) - _d(cy, k, j, i, 2, inv_h, px, py)
@@ -204,26 +212,24 @@ def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py):
     for kp in prange(nz):
         k = np.int64(kp)
         for j in range(ny):
-            if not (0 < k < nz - 1 and 0 < j < ny - 1 and nx > 2):
-                for i in range(nx):
-                    _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, i)
-                continue
-            _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, 0)
-            for i in range(1, nx - 1):
-                a = (cz[k, j + 1, i] - cz[k, j - 1, i]) * inv_h * 0.5 - (
-                    cy[k + 1, j, i] - cy[k - 1, j, i]
-                ) * inv_h * 0.5
-                b = (cx[k + 1, j, i] - cx[k - 1, j, i]) * inv_h * 0.5 - (
-                    cz[k, j, i + 1] - cz[k, j, i - 1]
-                ) * inv_h * 0.5
-                c = (cy[k, j, i + 1] - cy[k, j, i - 1]) * inv_h * 0.5 - (
-                    cx[k, j + 1, i] - cx[k, j - 1, i]
-                ) * inv_h * 0.5
-                ox[k, j, i] = a
-                oy[k, j, i] = b
-                oz[k, j, i] = c
-                mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
-            _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, nx - 1)
+            lo, hi = _interior(k, j, nz, ny, nx)
+            if lo < hi:  # (k, j) known interior here: numba's index wrap drops out and the row vectorises
+                for i in range(1, nx - 1):
+                    a = (cz[k, j + 1, i] - cz[k, j - 1, i]) * inv_h * 0.5 - (
+                        cy[k + 1, j, i] - cy[k - 1, j, i]
+                    ) * inv_h * 0.5
+                    b = (cx[k + 1, j, i] - cx[k - 1, j, i]) * inv_h * 0.5 - (
+                        cz[k, j, i + 1] - cz[k, j, i - 1]
+                    ) * inv_h * 0.5
+                    c = (cy[k, j, i + 1] - cy[k, j, i - 1]) * inv_h * 0.5 - (
+                        cx[k, j + 1, i] - cx[k, j - 1, i]
+                    ) * inv_h * 0.5
+                    ox[k, j, i] = a
+                    oy[k, j, i] = b
+                    oz[k, j, i] = c
+                    mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
+            for t in range(nx - (hi - lo)):  # the row's other cells, through _d (one inlined copy)
+                _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, t if t < lo else hi + t - lo)
 
 
 @jit(inline="always")
@@ -256,19 +262,17 @@ def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py):
     for kp in prange(nz):
         k = np.int64(kp)
         for j in range(ny):
-            if not (0 < k < nz - 1 and 0 < j < ny - 1 and nx > 2):
-                for i in range(nx):
-                    _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, i)
-                continue
-            _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, 0)
-            for i in range(1, nx - 1):
-                ex = (mag[k, j, i + 1] - mag[k, j, i - 1]) * inv_h * 0.5
-                ey = (mag[k, j + 1, i] - mag[k, j - 1, i]) * inv_h * 0.5
-                ez = (mag[k + 1, j, i] - mag[k - 1, j, i]) * inv_h * 0.5
-                fx[k, j, i], fy[k, j, i], fz[k, j, i] = _confinement(
-                    ex, ey, ez, ox[k, j, i], oy[k, j, i], oz[k, j, i], eps_h
-                )
-            _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, nx - 1)
+            lo, hi = _interior(k, j, nz, ny, nx)
+            if lo < hi:
+                for i in range(1, nx - 1):
+                    ex = (mag[k, j, i + 1] - mag[k, j, i - 1]) * inv_h * 0.5
+                    ey = (mag[k, j + 1, i] - mag[k, j - 1, i]) * inv_h * 0.5
+                    ez = (mag[k + 1, j, i] - mag[k - 1, j, i]) * inv_h * 0.5
+                    fx[k, j, i], fy[k, j, i], fz[k, j, i] = _confinement(
+                        ex, ey, ez, ox[k, j, i], oy[k, j, i], oz[k, j, i], eps_h
+                    )
+            for t in range(nx - (hi - lo)):  # the row's other cells, through _d (one inlined copy)
+                _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, t if t < lo else hi + t - lo)
 
 
 @jit(parallel=True)
