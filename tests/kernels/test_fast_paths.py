@@ -23,7 +23,7 @@ def _reference(q, ox, oy, oz, u, v, w, s, lx, ly, lz, rk2, out, per):
                 out[k, j, i] = sample_linear(q, ox, oy, oz, xd, yd, zd, 1.0, per)
 
 
-@pytest.mark.parametrize("shape", [(9, 7, 11), (6, 1, 8)])  # ny = 1: a single sample along y
+@pytest.mark.parametrize("shape", [(9, 7, 11), (6, 1, 8), (1, 5, 4), (4, 3, 1)])  # one-cell axes: one sample
 @pytest.mark.parametrize("rk2", [0, 1])
 def test_walls_fast_path_is_bit_identical_to_the_general_sampler(shape, rk2):
     nz, ny, nx = shape
