@@ -148,18 +148,54 @@ def colour_pass(x, b, d, inv_d, omega, bx, by, bt, colour, reverse):
         _colour_par(x, b, d, inv_d, omega, bx, by, bt, colour, reverse)
 
 
+SWEEP_RUNS = 4  # runs of slabs per sweep (a constant: numba cannot cache a kernel that asks the thread count)
+
+
+@jit(parallel=True)
+def _sweep_par(x, b, d, inv_d, omega, bx, by, bt, first, reverse):
+    """Both colours of one sweep (``first``, then the other) in one pass over memory: each thread's
+    run of slabs relaxes ``first`` on slab m and the second colour on slab m - 1, whose neighbours
+    of the first colour are then done; the two end slabs of each run, whose neighbours are another
+    thread's, take the second colour afterwards.  Slabs of one colour are independent, so this is
+    bit for bit the two-pass sweep, for any thread count, with half its memory traffic."""
+    nz = x.shape[0]
+    second = 1 - first
+    runs = min(SWEEP_RUNS, nz)
+    for t in prange(runs):
+        ka = t * nz // runs
+        kb = (t + 1) * nz // runs
+        for m in range(ka, kb + 1):
+            for c in range(2):
+                k = m if c == 0 else m - 1
+                if (c == 0 and k < kb) or (c == 1 and ka < k < kb - 1):
+                    _colour_slab(x, b, d, inv_d, omega, k, bx, by, bt, first if c == 0 else second, reverse)
+    for t in prange(runs):
+        ka = t * nz // runs
+        kb = (t + 1) * nz // runs
+        for e in range(2):
+            k = ka if e == 0 else kb - 1
+            if e == 0 or kb - 1 > ka:
+                _colour_slab(x, b, d, inv_d, omega, k, bx, by, bt, second, reverse)
+
+
 @jit
 def sweep_forward(x, b, d, inv_d, omega, bx, by, bt):
     """One red-black sweep: red (colour 0) then black."""
-    colour_pass(x, b, d, inv_d, omega, bx, by, bt, 0, False)
-    colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1, False)
+    if x.size <= SERIAL_CELLS:
+        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 0, False)
+        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1, False)
+    else:
+        _sweep_par(x, b, d, inv_d, omega, bx, by, bt, 0, False)
 
 
 @jit
 def sweep_backward(x, b, d, inv_d, omega, bx, by, bt):
     """The adjoint of :func:`sweep_forward`: black then red, each in reverse order."""
-    colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1, True)
-    colour_pass(x, b, d, inv_d, omega, bx, by, bt, 0, True)
+    if x.size <= SERIAL_CELLS:
+        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1, True)
+        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 0, True)
+    else:
+        _sweep_par(x, b, d, inv_d, omega, bx, by, bt, 1, True)
 
 
 @jit
