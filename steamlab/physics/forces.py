@@ -202,7 +202,7 @@ def _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, i):
 
 
 # The interior rows run without _d's end cases (the same arithmetic: central differences
-# (a[+1] - a[-1]) * inv_h * 0.5, bit for bit), which LLVM vectorises: about 3x faster.
+# (a[+1] - a[-1]) * inv_h * 0.5, bit for bit), which LLVM vectorises: about 2.5x faster.
 
 
 @jit(parallel=True)
@@ -213,7 +213,7 @@ def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py):
         k = np.int64(kp)
         for j in range(ny):
             lo, hi = _interior(k, j, nz, ny, nx)
-            if lo < hi:  # (k, j) known interior here: numba's index wrap drops out and the row vectorises
+            if lo < hi:  # a loop over range(1, nx - 1), not range(lo, hi): that one ran 2x slower
                 for i in range(1, nx - 1):
                     a = (cz[k, j + 1, i] - cz[k, j - 1, i]) * inv_h * 0.5 - (
                         cy[k + 1, j, i] - cy[k - 1, j, i]
