@@ -6,9 +6,10 @@ reassociation; ``parallel`` is per kernel.  Kernels that use ``prange`` only wri
 disjoint cells, so their results do not depend on the thread count.
 
 ``inline="always"`` (numba-IR inlining) is for the helpers that take arrays and are
-called from a ``prange`` body (trilinear samples, stencil rows): numba marks the parallel
-region's arrays ``noalias`` but not a called function's, so inlined they run about twice as
-fast.  It costs compile time steeply when it nests, so helpers of scalars only (index
+called from a ``prange`` body (stencil rows, the back-trace's row loop): numba marks the
+parallel region's arrays ``noalias`` but not a called function's, so inlined they run about
+twice as fast (the walls-only trilinear samplers, measured, run as fast left to LLVM).
+It costs compile time steeply when it nests, so helpers of scalars only (index
 clamping, limiters, hashes, the saturation law) are plain ``@jit`` functions that LLVM
 inlines by itself, at the same speed: 27 of them inlined by numba had taken the cold
 compile of the default run from about 80 s to 113 s (docs/performance.md#start-up).

@@ -153,11 +153,12 @@ SWEEP_RUNS = 4  # runs of slabs per sweep (a constant: numba cannot cache a kern
 
 @jit(parallel=True)
 def _sweep_par(x, b, d, inv_d, omega, bx, by, bt, first, reverse):
-    """Both colours of one sweep (``first``, then the other) in one pass over memory: each thread's
-    run of slabs relaxes ``first`` on slab m and the second colour on slab m - 1, whose neighbours
-    of the first colour are then done; the two end slabs of each run, whose neighbours are another
-    thread's, take the second colour afterwards.  Slabs of one colour are independent, so this is
-    bit for bit the two-pass sweep, for any thread count, with half its memory traffic."""
+    """Both colours of one sweep (``first``, then the other) in one pass over memory: each of
+    ``SWEEP_RUNS`` runs of slabs relaxes ``first`` on slab m and the second colour on slab m - 1,
+    whose neighbours of the first colour are then done; the two end slabs of each run, whose
+    neighbours are another run's, take the second colour afterwards.  Slabs of one colour are
+    independent, so this is bit for bit the two-pass sweep, for any thread count, with half its
+    memory traffic."""
     nz = x.shape[0]
     second = 1 - first
     runs = min(SWEEP_RUNS, nz)
