@@ -27,6 +27,7 @@ run:
   steps: 600            # the thesis's claims concern steps 300 and 500
   # dt: 0.1 grid units by default (CFL about 0.5 in fig3_1); a scene's units preset may change it
   progress: true
+  compile_helper: true  # first run: a second process compiles kernels alongside (docs/performance.md#start-up)
   numba_threads: 0
   check_every: 1         # steps between the NaN/Inf and blow-up checks
   max_cfl: 50.0          # blow-up: a face CFL above this stops the run (0: off)

@@ -70,7 +70,7 @@ def _task(cfg: DictConfig) -> dict | None:
             return None
         raise SystemExit(2)
     try:
-        result = run_simulation(cfg, out_dir, choices, overrides, run=run)
+        result = run_simulation(cfg, out_dir, choices, overrides, run=run, compile_helper=not multirun)
     except SimulationError as exc:
         print(f"steamlab: {exc}", file=sys.stderr)
         if multirun:

@@ -38,6 +38,8 @@ class RunConfig:
     steps: int = 600
     dt: float = 0.1
     progress: bool = True  # a progress bar on the terminal
+    # a single run's first compile: a second process compiles kernels too (docs/performance.md#start-up)
+    compile_helper: bool = True
     numba_threads: int = 0  # 0: numba's default (all cores)
     check_every: int = 1  # NaN/Inf guard schedule, in steps
     max_cfl: float = 50.0  # blow-up guard: stop when the face CFL exceeds it (0: off)

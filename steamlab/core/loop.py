@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from steamlab.core.build import Run, build_run
 from steamlab.core.guard import Guard
+from steamlab.core.warmup import CompileHelper
 from steamlab.kernels.jit import CompileWatch
 from steamlab.records import diagnostics as dg
 from steamlab.records import outputs
@@ -64,8 +65,16 @@ class GuardOutput(outputs.Output):
 class Simulation:
     """A built run, its output directory and its outputs; ``run()`` steps it to ``run.steps``."""
 
-    def __init__(self, run: Run, out_dir: Path, choices: dict | None = None, overrides: list | None = None):
+    def __init__(
+        self,
+        run: Run,
+        out_dir: Path,
+        choices: dict | None = None,
+        overrides: list | None = None,
+        helper: CompileHelper | None = None,
+    ):
         cfg = self.cfg = run.cfg
+        self.helper = helper  # started at the first kernel numba compiles, stopped after the first step
         self.run_ = run
         self.out_dir = out_dir = Path(out_dir)
         self.grid, self.state, self.stepper = run.grid, run.state, run.stepper
@@ -79,7 +88,8 @@ class Simulation:
         si = str(cfg.scene.get("units", "grid")) == "SI"
         self.names = dict(dg.names_for("SI" if si else "grid"), **dg.TIMING_NAMES)
         self.result = {"status": "running", "steps_requested": self.last, "steps_completed": 0, "out_dir": str(out_dir)}
-        self.budget = dg.WaterBudget(self.stepper.initialise())
+        with CompileWatch(self._start_helper):
+            self.budget = dg.WaterBudget(self.stepper.initialise())
         if ck is not None:
             restore(self.state, ck)
             self.budget = dg.WaterBudget(ck["loop"]["W0"], ck["loop"]["emitted"], ck["loop"]["outflow"])
@@ -153,6 +163,7 @@ class Simulation:
             self.result["error"] = f"{type(exc).__name__}: {exc}"
             raise
         finally:
+            self._stop_helper()
             if watch.count:
                 self.result["compile_seconds"] = watch.seconds
                 log.info(
@@ -163,8 +174,17 @@ class Simulation:
             self._finish(ok, t_start, t_loop)
         return self.result
 
+    def _start_helper(self, *_args) -> None:
+        if self.helper is not None:
+            self.helper.start()
+
+    def _stop_helper(self) -> None:
+        if self.helper is not None:
+            self.helper.stop()
+
     def _compiling(self, name: str, done: int, seconds: float) -> None:
         """A kernel starts compiling: on the progress bar if there is one, else one log line at the first."""
+        self._start_helper()
         bars = [o for o in self.outputs if isinstance(o, Progress)]
         if bars:
             bars[0].compiling(name, done, seconds)
@@ -180,6 +200,8 @@ class Simulation:
                     out.write(self, n)
             for k, v in self.timings.items():
                 v.append(self.values[k])
+            if n == self.first:  # all a step calls is compiled now
+                self._stop_helper()
 
     def _finish(self, ok: bool, t_start: float, t_loop: float) -> None:
         r = self.result
@@ -215,13 +237,24 @@ class Simulation:
 
 
 def run_simulation(
-    cfg: DictConfig, out_dir: Path, choices: dict | None = None, overrides: list | None = None, run: Run | None = None
+    cfg: DictConfig,
+    out_dir: Path,
+    choices: dict | None = None,
+    overrides: list | None = None,
+    run: Run | None = None,
+    compile_helper: bool = False,
 ) -> dict:
-    """Run ``cfg`` writing into ``out_dir``; returns the result dict (also written as result.json)."""
+    """Run ``cfg`` writing into ``out_dir``; returns the result dict (also written as result.json).
+    ``compile_helper``: a second process compiles kernels while this one does, if numba compiles
+    any and ``run.compile_helper`` is on (steamlab.core.warmup)."""
     t_start = time.perf_counter()
     run = run or build_run(cfg)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if not os.access(out_dir, os.W_OK):
         raise PermissionError(f"output directory {out_dir} is not writable")
-    return Simulation(run, out_dir, choices, overrides).run(t_start)
+    helper = CompileHelper(run.cfg, compile_helper and bool(run.cfg.run.get("compile_helper", True)))
+    try:
+        return Simulation(run, out_dir, choices, overrides, helper).run(t_start)
+    finally:
+        helper.stop()

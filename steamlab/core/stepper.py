@@ -34,6 +34,16 @@ from steamlab.physics.solids import max_closed_face_speed
 
 # the stages of a step, in order (docs/model.md#step-order); timings, plots and the bench read this
 STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
+# the pieces of each stage, in order (methods ``_<piece>``): a step calls them so, the compile
+# helper (steamlab.core.warmup) backwards
+PIECES = {
+    "deposit": ("deposit",),
+    "phase_change": ("phase_change",),
+    "velocity": ("forces", "self_advection", "viscosity", "projection"),
+    "scalars": ("advect_scalars", "diffuse_scalars", "emit"),
+    "drag": ("drag",),
+    "motion": ("motion",),
+}
 
 
 @jit
@@ -197,14 +207,30 @@ class Stepper:
         rep = StepReport()
         for name in STAGES:
             t0 = time.perf_counter()
-            getattr(self, "_" + name)(dt, rep)
+            for piece in PIECES[name]:
+                getattr(self, "_" + piece)(dt, rep)
             rep.seconds[name] = time.perf_counter() - t0
         s = self.state
         s.step += 1
         s.time += dt
         return rep
 
-    # ---- the stages, in the order of STAGES
+    def compile_backwards(self, dt: float) -> list[str]:
+        """Call every piece of a step once, the last first, on the current state (left meaningless), so
+        that numba compiles their kernels in the reverse of a step's order: the compile helper's walk
+        (steamlab.core.warmup).  A piece that needs what an earlier one makes raises and is passed
+        over; returns those, as "piece: error"."""
+        rep = StepReport()
+        passed = []
+        for name in reversed(STAGES):
+            for piece in reversed(PIECES[name]):
+                try:
+                    getattr(self, "_" + piece)(dt, rep)
+                except Exception as exc:  # noqa: BLE001  (the helper only warms numba's cache)
+                    passed.append(f"{piece}: {type(exc).__name__}: {exc}")
+        return passed
+
+    # ---- the pieces, in the order of PIECES
 
     def _deposit(self, dt: float, rep: StepReport) -> None:
         if self.particles:
@@ -216,15 +242,20 @@ class Stepper:
             ps = self.droplet_physics.phase_change(s.T, s.qv, s.steam, s.u, s.v, s.w, dt, s.step + 1)
             rep.condensed, rep.evaporated, rep.capped = ps.condensed_mass, ps.evaporated_mass, ps.capped_mass
 
-    def _velocity(self, dt: float, rep: StepReport) -> None:
-        s, g = self.state, self.grid
+    def _forces(self, dt: float, rep: StepReport) -> None:
         for f in self.forces:
-            f.apply(s, dt)
+            f.apply(self.state, dt)
+
+    def _self_advection(self, dt: float, rep: StepReport) -> None:
+        s, g = self.state, self.grid
         if self.velocity_pressure:  # half the pressure force at the departure (docs/numerics.md#velocity-advection)
             self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b, pressure=s.p, rho=self.scene.rho)
         else:
             self.advection.advect_velocity(g, s.u, s.v, s.w, dt, s.u_b, s.v_b, s.w_b)
         s.swap_velocity()
+
+    def _viscosity(self, dt: float, rep: StepReport) -> None:
+        s, g = self.state, self.grid
         if self.nu > 0.0:  # viscosity by the run's diffusion plugin: no-slip walls, periodic wrap, open zero-gradient
             for c in "uvw":
                 st = self.diffusion.diffuse(
@@ -232,12 +263,15 @@ class Stepper:
                 )
                 rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
             s.swap_velocity()
+
+    def _projection(self, dt: float, rep: StepReport) -> None:
+        s, g = self.state, self.grid
         rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p, **self.projection_kw)
         if self.solids is not None:
             so = self.solids
             rep.solid_face_speed = max_closed_face_speed(s.u, s.v, s.w, so.fu, so.fv, so.fw)
 
-    def _scalars(self, dt: float, rep: StepReport) -> None:
+    def _advect_scalars(self, dt: float, rep: StepReport) -> None:
         s, g = self.state, self.grid
         if self.open_box and not self.conservative:  # the first-order upwind estimate of the outflow
             rep.vapor_out = dg.vapor_outflow(
@@ -250,22 +284,25 @@ class Stepper:
         s.swap_scalar("qv")
         if self.open_box and self.conservative:  # exact: what the flux-form scheme let out
             rep.vapor_out = (before - dg.field_sum(s.qv)) * g.cell_volume
+
+    def _diffuse_scalars(self, dt: float, rep: StepReport) -> None:
+        s, g = self.state, self.grid
         if self.diffuse_v:  # D_v = D_0 T from the advected temperature, before T diffuses
             _scaled(self.D_coeff, s.T, self.scene.D_0)
             plate_before = dg.field_sum(s.qv) if self.qv_bc is not None else 0.0
             st = self.diffusion.diffuse(g, s.qv, self.D_coeff, dt, s.qv_b, bc=self.qv_bc)
             s.swap_scalar("qv")
             if self.qv_bc is not None:  # what the vapour plates gave (or took) counts as emitted water
-                plate_water = (dg.field_sum(s.qv) - plate_before) * g.cell_volume
+                rep.emitted = (dg.field_sum(s.qv) - plate_before) * g.cell_volume
             rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
         if self.diffuse_T:
             st = self.diffusion.diffuse(g, s.T, self.scene.D_t, dt, s.T_b, bc=self.T_bc)
             s.swap_scalar("T")
             rep.diffusion_substeps = max(rep.diffusion_substeps, st.iterations)
-        if self.emitter is not None:
-            rep.emitted = self.emitter.apply(s, s.time + dt)
-        if self.qv_bc is not None and self.diffuse_v:
-            rep.emitted += plate_water
+
+    def _emit(self, dt: float, rep: StepReport) -> None:
+        if self.emitter is not None:  # added to the plates' water, if any (rep.emitted is 0 otherwise)
+            rep.emitted += self.emitter.apply(self.state, self.state.time + dt)
 
     def _drag(self, dt: float, rep: StepReport) -> None:
         if self.particles:

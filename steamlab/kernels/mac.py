@@ -378,6 +378,13 @@ def residual_bc(b, x, r, bx, by, bt, partial):
     return sum_partials(partial, x.shape[0])
 
 
+def residual(b, x, r, bx, by, bt, partial) -> float:
+    """:func:`residual_bc` for a caller in Python: the same sum, but only the driver this size
+    takes is compiled (about 2 s less on a first run)."""
+    (_residual_ser if x.size <= SERIAL_CELLS else _residual_par)(b, x, r, bx, by, bt, partial)
+    return sum_partials(partial, x.shape[0])
+
+
 @jit
 def diagonal_cell_bc(i, j, k, nx, ny, nz, bx, by, bt):
     """A's diagonal at cell (k, j, i): neighbouring cells plus open ghosts (a periodic self-link of

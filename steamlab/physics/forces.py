@@ -151,35 +151,23 @@ def _centre_velocity(u, v, w, cx, cy, cz):
                 cz[k, j, i] = 0.5 * (w[k, j, i] + w[k + 1, j, i])
 
 
-@jit(inline="always")  # in the prange body (noalias), with the literal axis folded
-def _d(a, k, j, i, axis, inv_h, px, py):
-    """Central difference of a along axis at cell (k,j,i); one-sided at the array ends, wrapped
-    along periodic axes (``px``, ``py``)."""
-    nz, ny, nx = a.shape
-    k = np.int64(k)  # a prange index may be unsigned; keep index arithmetic integral
-    j = np.int64(j)
-    i = np.int64(i)
-    if axis == 0:
-        if px and nx > 2:
-            return (a[k, j, (i + 1) % nx] - a[k, j, (i - 1) % nx]) * inv_h * 0.5
-        lo = i - 1 if i > 0 else i
-        hi = i + 1 if i < nx - 1 else i
-        if hi == lo:
-            return 0.0
-        return (a[k, j, hi] - a[k, j, lo]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
-    if axis == 1:
-        if py and ny > 2:
-            return (a[k, (j + 1) % ny, i] - a[k, (j - 1) % ny, i]) * inv_h * 0.5
-        lo = j - 1 if j > 0 else j
-        hi = j + 1 if j < ny - 1 else j
-        if hi == lo:
-            return 0.0
-        return (a[k, hi, i] - a[k, lo, i]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
-    lo = k - 1 if k > 0 else k
-    hi = k + 1 if k < nz - 1 else k
-    if hi == lo:
-        return 0.0
-    return (a[hi, j, i] - a[lo, j, i]) * inv_h * (0.5 if hi - lo == 2 else 1.0)  # = / (hi - lo), exactly
+@jit
+def _span(i, n, periodic):
+    """The neighbours (lo, hi) of index i on an axis of n cells and the factor f of the difference
+    (a[hi] - a[lo]) * inv_h * f: central (0.5) inside and across a periodic wrap (n > 2),
+    one-sided (1.0) at an end, 0 on a one-cell axis."""
+    i = np.int64(i)  # a prange index may be unsigned; keep index arithmetic integral
+    if periodic and n > 2:
+        return (i - 1) % n, (i + 1) % n, 0.5
+    lo = i - 1 if i > 0 else i
+    hi = i + 1 if i < n - 1 else i
+    return lo, hi, 0.5 if hi - lo == 2 else (1.0 if hi > lo else 0.0)
+
+
+@jit
+def _diff(a_hi, a_lo, inv_h, f):
+    """The difference of :func:`_span` (exactly 0 on a one-cell axis)."""
+    return 0.0 if f == 0.0 else (a_hi - a_lo) * inv_h * f
 
 
 @jit
@@ -192,16 +180,20 @@ def _interior(k, j, nz, ny, nx):
 
 @jit(inline="always")
 def _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, i):
-    a = _d(cz, k, j, i, 1, inv_h, px, py) - _d(cy, k, j, i, 2, inv_h, px, py)
-    b = _d(cx, k, j, i, 2, inv_h, px, py) - _d(cz, k, j, i, 0, inv_h, px, py)
-    c = _d(cy, k, j, i, 0, inv_h, px, py) - _d(cx, k, j, i, 1, inv_h, px, py)
+    nz, ny, nx = cx.shape
+    il, ih, fi = _span(i, nx, px)
+    jl, jh, fj = _span(j, ny, py)
+    kl, kh, fk = _span(k, nz, False)
+    a = _diff(cz[k, jh, i], cz[k, jl, i], inv_h, fj) - _diff(cy[kh, j, i], cy[kl, j, i], inv_h, fk)
+    b = _diff(cx[kh, j, i], cx[kl, j, i], inv_h, fk) - _diff(cz[k, j, ih], cz[k, j, il], inv_h, fi)
+    c = _diff(cy[k, j, ih], cy[k, j, il], inv_h, fi) - _diff(cx[k, jh, i], cx[k, jl, i], inv_h, fj)
     ox[k, j, i] = a
     oy[k, j, i] = b
     oz[k, j, i] = c
     mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
 
 
-# The interior rows run without _d's end cases (the same arithmetic: central differences
+# The interior rows run without _span's end cases (the same arithmetic: central differences
 # (a[+1] - a[-1]) * inv_h * 0.5, bit for bit), which LLVM vectorises: about 2.5x faster.
 
 
@@ -228,7 +220,7 @@ def _vorticity(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py):
                     oy[k, j, i] = b
                     oz[k, j, i] = c
                     mag[k, j, i] = np.sqrt(a * a + b * b + c * c)
-            for t in range(nx - (hi - lo)):  # the row's other cells, through _d (one inlined copy)
+            for t in range(nx - (hi - lo)):  # the row's other cells, with _span's indices (one inlined copy)
                 _vorticity_cell(cx, cy, cz, ox, oy, oz, mag, inv_h, px, py, k, j, t if t < lo else hi + t - lo)
 
 
@@ -249,9 +241,13 @@ def _confinement(ex, ey, ez, a, b, c, eps_h):
 
 @jit(inline="always")
 def _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, i):
-    ex = _d(mag, k, j, i, 0, inv_h, px, py)
-    ey = _d(mag, k, j, i, 1, inv_h, px, py)
-    ez = _d(mag, k, j, i, 2, inv_h, px, py)
+    nz, ny, nx = mag.shape
+    il, ih, fi = _span(i, nx, px)
+    jl, jh, fj = _span(j, ny, py)
+    kl, kh, fk = _span(k, nz, False)
+    ex = _diff(mag[k, j, ih], mag[k, j, il], inv_h, fi)
+    ey = _diff(mag[k, jh, i], mag[k, jl, i], inv_h, fj)
+    ez = _diff(mag[kh, j, i], mag[kl, j, i], inv_h, fk)
     fx[k, j, i], fy[k, j, i], fz[k, j, i] = _confinement(ex, ey, ez, ox[k, j, i], oy[k, j, i], oz[k, j, i], eps_h)
 
 
@@ -271,7 +267,7 @@ def _confinement_force(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py):
                     fx[k, j, i], fy[k, j, i], fz[k, j, i] = _confinement(
                         ex, ey, ez, ox[k, j, i], oy[k, j, i], oz[k, j, i], eps_h
                     )
-            for t in range(nx - (hi - lo)):  # the row's other cells, through _d (one inlined copy)
+            for t in range(nx - (hi - lo)):  # the row's other cells, with _span's indices (one inlined copy)
                 _force_cell(ox, oy, oz, mag, fx, fy, fz, eps_h, inv_h, px, py, k, j, t if t < lo else hi + t - lo)
 
 

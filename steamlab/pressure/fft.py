@@ -35,7 +35,7 @@ from steamlab.core.grid import OPEN, PERIODIC, WALL, MacGrid
 from steamlab.core.protocols import capabilities
 from steamlab.core.registry import register
 from steamlab.kernels.jit import jit
-from steamlab.kernels.mac import residual_bc
+from steamlab.kernels.mac import residual
 from steamlab.pressure import Projection, Workspace
 
 
@@ -166,5 +166,5 @@ class FftSolver(Projection):
         self.fix_constant(ws, x)
         if x is not p:
             p[...] = x
-        res = math.sqrt(residual_bc(ws.b, x, ws.r, *ws.codes, ws.partial) / bb)  # ||b - A p|| / ||b||, one pass
+        res = math.sqrt(residual(ws.b, x, ws.r, *ws.codes, ws.partial) / bb)  # ||b - A p|| / ||b||, one pass
         return 1, float(res), True

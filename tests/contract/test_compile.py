@@ -27,3 +27,63 @@ def test_the_watch_reports_each_kernel_numba_compiles_and_nothing_it_has_already
     with CompileWatch() as w2:
         outer(np.ones(3))
     assert w2.count == 0
+
+
+def _small_cfg(*extra):
+    from steamlab.api import compose
+
+    return compose(["grid.shape=[12,10,8]", "run.progress=false", *extra])
+
+
+def test_a_step_calls_its_pieces_in_order_and_the_helper_walk_calls_them_backwards(monkeypatch):
+    from steamlab.core.build import build_run
+    from steamlab.core.stepper import PIECES, STAGES, Stepper
+
+    calls = []
+    for piece in (p for s in STAGES for p in PIECES[s]):
+        original = getattr(Stepper, "_" + piece)
+
+        def spy(self, dt, rep, _piece=piece, _f=original):
+            calls.append(_piece)
+            return _f(self, dt, rep)
+
+        monkeypatch.setattr(Stepper, "_" + piece, spy)
+    st = build_run(_small_cfg()).stepper
+    st.initialise()
+    st.step(0.1)
+    forwards = [p for s in STAGES for p in PIECES[s]]
+    assert calls == forwards
+    calls.clear()
+    passed = st.compile_backwards(0.1)
+    assert calls == forwards[::-1]
+    # only phase change needs what a piece before it makes (the deposit of this step)
+    assert [p.split(":")[0] for p in passed] == ["phase_change"]
+
+
+def test_the_compile_helper_runs_the_walk_in_its_own_process_and_ends_with_the_run():
+    from steamlab.core.warmup import CompileHelper
+
+    h = CompileHelper(_small_cfg())
+    if not h.enabled:
+        import pytest
+
+        pytest.skip("the helper needs two cores and STEAMLAB_COMPILE_HELPER unset")
+    h.start()
+    assert h.proc is not None and h._cfg_file.exists()
+    assert h.proc.wait(timeout=300) == 0  # kernels cached by this session: it only walks
+    h.stop()
+    assert h._cfg_file is None
+    h2 = CompileHelper(_small_cfg())
+    h2.start()
+    h2.start()  # once only
+    h2.stop()  # still running: terminated
+    assert h2.proc.poll() is not None
+
+
+def test_no_helper_where_its_arrays_would_not_fit_beside_the_run():
+    from steamlab.core.warmup import CompileHelper
+
+    h = CompileHelper(_small_cfg("run.memory_gb=1.0"))  # the run fits in 1 GiB, the run and a helper do not
+    h.start()
+    assert h.proc is None
+    h.stop()
