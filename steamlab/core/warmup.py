@@ -52,7 +52,7 @@ class CompileHelper:
     def _fits(self) -> bool:
         """The helper's arrays and compiler beside the run's: within ``run.memory_gb`` if set (both
         processes), and within half the memory available now (the run's arrays are out of it)."""
-        from steamlab.core.memory import GiB, RESERVE, available_bytes, estimate_bytes
+        from steamlab.core.memory import RESERVE, GiB, available_bytes, estimate_bytes
 
         need = estimate_bytes(self.cfg)["total"] + RESERVE
         budget_gb = float(self.cfg.run.get("memory_gb", 0.0) or 0.0)
