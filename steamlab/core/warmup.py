@@ -3,12 +3,14 @@
 numba compiles each kernel the first time it is called, one at a time (a process holds one
 compiler lock), so a run on an empty cache spends most of its first minute on one core while
 the others wait.  When the run starts compiling, :class:`CompileHelper` starts this module in a
-second process on the same config: it builds the run (allocating, writing nothing), renders a
-frame, measures the diagnostics and then calls the step's pieces last first
-(:meth:`steamlab.core.stepper.Stepper.compile_backwards`).  Both processes compile into numba's
+second process on the same config: it builds the run (allocating, writing nothing), calls the
+step's pieces last first (:meth:`steamlab.core.stepper.Stepper.compile_backwards`), then renders
+a frame and measures the diagnostics.  Both processes compile into numba's
 cache (``cache=True`` on every kernel), and numba looks there before compiling, so the run finds
-compiled whatever the helper reached first: the two meet in the middle.  The run stops the
-helper after its first step, when everything a step calls is compiled.
+compiled whatever the helper reached first: the two meet in the middle.  Where they meet, neither
+compiles a kernel the other is compiling: each process lists the kernels it is compiling in a
+small file (:class:`Coordinator`), and the other waits for those, then loads them from the cache.
+The run stops the helper after its first step, when everything a step calls is compiled.
 
 The helper runs only in a single run (not in a multirun's workers, which share the cores
 already), with ``run.compile_helper`` on, on at least two cores, and when its arrays fit beside
@@ -20,16 +22,76 @@ run a little memory for a minute.  docs/performance.md#start-up has the measurem
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
 ENV = "STEAMLAB_COMPILE_HELPER"  # "0" turns the helper off; set to "child" inside it
+DIR_ENV = "STEAMLAB_COMPILE_HELPER_DIR"  # the folder of the two processes' lists
+MAX_WAIT = 120.0  # seconds a process waits for the other's kernel before it compiles it itself
+
+
+class Coordinator:
+    """While installed, numba's ``Dispatcher.compile`` first waits until the other process is no
+    longer compiling the same function (as ``theirs`` lists, and while ``alive()``), then lists the
+    function in ``mine`` while it compiles it; numba looks in its cache before compiling, so a kernel
+    the other process has just compiled is loaded, not compiled again.  The call graph of kernels
+    has no cycles, so two processes never wait for each other."""
+
+    def __init__(self, mine: Path, theirs: Path, alive):
+        self.mine, self.theirs, self.alive = Path(mine), Path(theirs), alive
+        self.stack: list[str] = []
+        self._original = None
+
+    def _theirs(self) -> set[str]:
+        try:
+            return set(self.theirs.read_text().split())
+        except OSError:
+            return set()
+
+    def _write(self) -> None:
+        tmp = self.mine.with_suffix(".tmp")
+        tmp.write_text("\n".join(self.stack))
+        os.replace(tmp, self.mine)
+
+    def install(self) -> None:
+        from numba.core import sigutils
+        from numba.core.dispatcher import Dispatcher
+
+        original = self._original = Dispatcher.compile
+        me = self
+
+        def compile(disp, sig):
+            args, _ = sigutils.normalize_signature(sig)
+            if tuple(args) in disp.overloads:  # compiled in this process already
+                return original(disp, sig)
+            key = f"{disp.py_func.__module__}.{disp.py_func.__qualname__}"
+            t0 = time.monotonic()
+            while key in me._theirs() and me.alive() and time.monotonic() - t0 < MAX_WAIT:
+                time.sleep(0.02)
+            me.stack.append(key)
+            me._write()
+            try:
+                return original(disp, sig)
+            finally:
+                me.stack.pop()
+                me._write()
+
+        Dispatcher.compile = compile
+
+    def uninstall(self) -> None:
+        if self._original is not None:
+            from numba.core.dispatcher import Dispatcher
+
+            Dispatcher.compile = self._original
+            self._original = None
 
 
 def _cores() -> int:
@@ -46,7 +108,8 @@ class CompileHelper:
         self.cfg = cfg
         self.enabled = enabled and os.environ.get(ENV, "") not in ("0", "child") and _cores() >= 2
         self.proc: subprocess.Popen | None = None
-        self._cfg_file: Path | None = None
+        self._dir: Path | None = None
+        self._coordinator: Coordinator | None = None
         self._tried = False
 
     def _fits(self) -> bool:
@@ -65,25 +128,28 @@ class CompileHelper:
         self._tried = True
         if not self._fits():
             return
-        fd, name = tempfile.mkstemp(prefix="steamlab-helper-", suffix=".yaml")
-        with os.fdopen(fd, "w") as f:
-            f.write(OmegaConf.to_yaml(self.cfg, resolve=True))
-        self._cfg_file = Path(name)
-        env = dict(os.environ, **{ENV: "child", "NUMBA_NUM_THREADS": "1"})
+        self._dir = d = Path(tempfile.mkdtemp(prefix="steamlab-helper-"))
+        (d / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+        env = dict(os.environ, **{ENV: "child", DIR_ENV: str(d), "NUMBA_NUM_THREADS": "1"})
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "steamlab.core.warmup", name],
+            [sys.executable, "-m", "steamlab.core.warmup", str(d / "config.yaml")],
             env=env,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
+        self._coordinator = Coordinator(d / "run.txt", d / "helper.txt", lambda: self.running)
+        self._coordinator.install()
 
     @property
     def running(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
     def stop(self) -> None:
-        """End the helper (if it still runs) and remove its config file."""
+        """End the helper (if it still runs) and remove its folder."""
+        if self._coordinator is not None:
+            self._coordinator.uninstall()
+            self._coordinator = None
         if self.proc is not None:
             if self.proc.poll() is None:
                 self.proc.terminate()
@@ -92,9 +158,9 @@ class CompileHelper:
                 except subprocess.TimeoutExpired:
                     self.proc.kill()
                     self.proc.wait()
-        if self._cfg_file is not None:
-            self._cfg_file.unlink(missing_ok=True)
-            self._cfg_file = None
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
+            self._dir = None
 
 
 def _end_with_parent() -> None:
@@ -108,9 +174,10 @@ def _end_with_parent() -> None:
 
 
 def warm(cfg) -> list[str]:
-    """Build the run of ``cfg`` and call what a run calls in the reverse order: a frame, the
-    diagnostics, then the step's pieces backwards, from a small random velocity (so that no
-    piece skips its work on a fluid at rest).  Returns the pieces passed over (see
+    """Build the run of ``cfg`` and call what a run calls, from the end of its first step: the
+    step's pieces backwards, from a small random velocity (so that no piece skips its work on a
+    fluid at rest), then a frame and the diagnostics (which the run needs after the step, and
+    reaches while the helper is busy with them).  Returns the pieces passed over (see
     :meth:`~steamlab.core.stepper.Stepper.compile_backwards`)."""
     from steamlab.core.build import build_run
     from steamlab.core.stepper import StepReport
@@ -123,10 +190,11 @@ def warm(cfg) -> list[str]:
     rng = np.random.default_rng(0)
     for a in (run.state.u, run.state.v, run.state.w):  # a divergent velocity, so the projection solves
         a[...] = 1e-3 * rng.standard_normal(a.shape)
+    passed = st.compile_backwards(dt)
     if getattr(run.render, "enabled", False):
         run.render.render(run.grid, run.state.steam, run.state.droplets)
     dg.measure(run.state, run.grid, StepReport(), dg.WaterBudget(w0), cfg.scene, dt)
-    return st.compile_backwards(dt)
+    return passed
 
 
 def main(argv: list[str]) -> int:
@@ -136,6 +204,9 @@ def main(argv: list[str]) -> int:
     except OSError:
         pass
     cfg = OmegaConf.load(argv[0])
+    d = Path(os.environ.get(DIR_ENV) or Path(argv[0]).parent)
+    parent = os.getppid()
+    Coordinator(d / "helper.txt", d / "run.txt", lambda: os.getppid() == parent).install()
     passed = warm(cfg)
     for p in passed:
         print(f"steamlab compile helper: passed over {p}", file=sys.stderr)

@@ -69,10 +69,11 @@ def test_the_compile_helper_runs_the_walk_in_its_own_process_and_ends_with_the_r
 
         pytest.skip("the helper needs two cores and STEAMLAB_COMPILE_HELPER unset")
     h.start()
-    assert h.proc is not None and h._cfg_file.exists()
+    folder = h._dir
+    assert h.proc is not None and (folder / "config.yaml").exists()
     assert h.proc.wait(timeout=300) == 0  # kernels cached by this session: it only walks
     h.stop()
-    assert h._cfg_file is None
+    assert not folder.exists()
     h2 = CompileHelper(_small_cfg())
     h2.start()
     h2.start()  # once only
