@@ -184,16 +184,20 @@ def warm(cfg) -> list[str]:
     from steamlab.records import diagnostics as dg
 
     run = build_run(cfg)
-    st = run.stepper
-    w0 = st.initialise()
+    st, s = run.stepper, run.state
     dt = float(cfg.run.dt)
+    # the room's air as initialise() makes it, but without its kernels, which the run compiles
+    # first: the helper begins with its own share
+    s.T.fill(cfg.scene.T_a)
+    s.qv.fill(cfg.scene.qv_ambient)
     rng = np.random.default_rng(0)
-    for a in (run.state.u, run.state.v, run.state.w):  # a divergent velocity, so the projection solves
+    for a in (s.u, s.v, s.w):  # a divergent velocity, so the projection solves
         a[...] = 1e-3 * rng.standard_normal(a.shape)
     passed = st.compile_backwards(dt)
     if getattr(run.render, "enabled", False):
-        run.render.render(run.grid, run.state.steam, run.state.droplets)
-    dg.measure(run.state, run.grid, StepReport(), dg.WaterBudget(w0), cfg.scene, dt)
+        run.render.render(run.grid, s.steam, s.droplets)
+    w0 = st.initialise()
+    dg.measure(s, run.grid, StepReport(), dg.WaterBudget(w0), cfg.scene, dt)
     return passed
 
 
