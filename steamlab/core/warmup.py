@@ -35,7 +35,9 @@ from omegaconf import OmegaConf
 
 ENV = "STEAMLAB_COMPILE_HELPER"  # "0" turns the helper off; set to "child" inside it
 DIR_ENV = "STEAMLAB_COMPILE_HELPER_DIR"  # the folder of the two processes' lists
-MAX_WAIT = 120.0  # seconds a process waits for the other's kernel before it compiles it itself
+# seconds a process waits for a kernel the other is compiling; after one wait this long (the
+# other, at a lower priority, starved by a busy machine) it compiles everything itself
+MAX_WAIT = 15.0
 
 
 class Coordinator:
@@ -43,11 +45,13 @@ class Coordinator:
     longer compiling the same function (as ``theirs`` lists, and while ``alive()``), then lists the
     function in ``mine`` while it compiles it; numba looks in its cache before compiling, so a kernel
     the other process has just compiled is loaded, not compiled again.  The call graph of kernels
-    has no cycles, so two processes never wait for each other."""
+    has no cycles, so two processes never wait for each other; a wait longer than MAX_WAIT ends
+    the waiting for good."""
 
     def __init__(self, mine: Path, theirs: Path, alive):
         self.mine, self.theirs, self.alive = Path(mine), Path(theirs), alive
         self.stack: list[str] = []
+        self.patient = True  # False after one wait of MAX_WAIT: no more waiting
         self._original = None
 
     def _theirs(self) -> set[str]:
@@ -74,7 +78,9 @@ class Coordinator:
                 return original(disp, sig)
             key = f"{disp.py_func.__module__}.{disp.py_func.__qualname__}"
             t0 = time.monotonic()
-            while key in me._theirs() and me.alive() and time.monotonic() - t0 < MAX_WAIT:
+            while me.patient and key in me._theirs() and me.alive():
+                if time.monotonic() - t0 > MAX_WAIT:
+                    me.patient = False
                 time.sleep(0.02)
             me.stack.append(key)
             me._write()

@@ -88,3 +88,32 @@ def test_no_helper_where_its_arrays_would_not_fit_beside_the_run():
     h.start()
     assert h.proc is None
     h.stop()
+
+
+def test_the_coordinator_waits_for_the_other_process_and_gives_up_after_max_wait(tmp_path, monkeypatch):
+    import time
+
+    from steamlab.core import warmup
+
+    @numba.njit(cache=False)
+    def listed(x):
+        return x + 1.0
+
+    key = f"{listed.py_func.__module__}.{listed.py_func.__qualname__}"
+    theirs = tmp_path / "theirs.txt"
+    theirs.write_text(key)
+    monkeypatch.setattr(warmup, "MAX_WAIT", 0.3)
+    from numba.core.dispatcher import Dispatcher
+
+    original = Dispatcher.compile
+    c = warmup.Coordinator(tmp_path / "mine.txt", theirs, lambda: True)
+    c.install()
+    assert Dispatcher.compile is not original
+    try:
+        t0 = time.monotonic()
+        assert listed(1.0) == 2.0  # waited for the other, then compiled it itself
+        assert time.monotonic() - t0 >= 0.3 and not c.patient
+        assert (tmp_path / "mine.txt").read_text() == ""  # listed while compiling, unlisted after
+    finally:
+        c.uninstall()
+    assert Dispatcher.compile is original
