@@ -75,6 +75,8 @@ class Simulation:
     ):
         cfg = self.cfg = run.cfg
         self.helper = helper  # started at the first kernel numba compiles, stopped after the first step
+        if helper is not None:
+            helper.on_wait = self._waiting
         self.run_ = run
         self.out_dir = out_dir = Path(out_dir)
         self.grid, self.state, self.stepper = run.grid, run.state, run.stepper
@@ -181,6 +183,13 @@ class Simulation:
     def _stop_helper(self) -> None:
         if self.helper is not None:
             self.helper.stop()
+
+    def _waiting(self, name: str) -> None:
+        """The run waits for kernel ``name``, which the compile helper is compiling: on the bar."""
+        bars = [o for o in getattr(self, "outputs", []) if isinstance(o, Progress)]  # none yet in __init__
+        if bars:
+            msg = f"waiting for {name} (a helper process compiles it; first run only)"
+            bars[0].bar.set_postfix_str(msg, refresh=True)
 
     def _compiling(self, name: str, done: int, seconds: float) -> None:
         """A kernel starts compiling: on the progress bar if there is one, else one log line at the first."""

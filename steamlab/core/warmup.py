@@ -48,8 +48,9 @@ class Coordinator:
     has no cycles, so two processes never wait for each other; a wait longer than MAX_WAIT ends
     the waiting for good."""
 
-    def __init__(self, mine: Path, theirs: Path, alive):
+    def __init__(self, mine: Path, theirs: Path, alive, on_wait=None):
         self.mine, self.theirs, self.alive = Path(mine), Path(theirs), alive
+        self.on_wait = on_wait  # called with the function's name when a wait begins
         self.stack: list[str] = []
         self.patient = True  # False after one wait of MAX_WAIT: no more waiting
         self._original = None
@@ -78,6 +79,8 @@ class Coordinator:
                 return original(disp, sig)
             key = f"{disp.py_func.__module__}.{disp.py_func.__qualname__}"
             t0 = time.monotonic()
+            if me.on_wait is not None and me.patient and key in me._theirs():
+                me.on_wait(disp.py_func.__name__)
             while me.patient and key in me._theirs() and me.alive():
                 if time.monotonic() - t0 > MAX_WAIT:
                     me.patient = False
@@ -110,8 +113,9 @@ def _cores() -> int:
 class CompileHelper:
     """Starts (:meth:`start`, idempotent) and stops (:meth:`stop`) the helper process for ``cfg``."""
 
-    def __init__(self, cfg, enabled: bool = True):
+    def __init__(self, cfg, enabled: bool = True, on_wait=None):
         self.cfg = cfg
+        self.on_wait = on_wait  # the run waits for a kernel the helper compiles (its name)
         self.enabled = enabled and os.environ.get(ENV, "") not in ("0", "child") and _cores() >= 2
         self.proc: subprocess.Popen | None = None
         self._dir: Path | None = None
@@ -144,7 +148,7 @@ class CompileHelper:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        self._coordinator = Coordinator(d / "run.txt", d / "helper.txt", lambda: self.running)
+        self._coordinator = Coordinator(d / "run.txt", d / "helper.txt", lambda: self.running, self.on_wait)
         self._coordinator.install()
 
     @property
@@ -211,7 +215,7 @@ def main(argv: list[str]) -> int:
     _end_with_parent()
     try:
         os.nice(10)
-    except OSError:
+    except (OSError, AttributeError):  # AttributeError: not Unix
         pass
     cfg = OmegaConf.load(argv[0])
     d = Path(os.environ.get(DIR_ENV) or Path(argv[0]).parent)

@@ -106,13 +106,14 @@ def test_the_coordinator_waits_for_the_other_process_and_gives_up_after_max_wait
     from numba.core.dispatcher import Dispatcher
 
     original = Dispatcher.compile
-    c = warmup.Coordinator(tmp_path / "mine.txt", theirs, lambda: True)
+    waits = []
+    c = warmup.Coordinator(tmp_path / "mine.txt", theirs, lambda: True, waits.append)
     c.install()
     assert Dispatcher.compile is not original
     try:
         t0 = time.monotonic()
         assert listed(1.0) == 2.0  # waited for the other, then compiled it itself
-        assert time.monotonic() - t0 >= 0.3 and not c.patient
+        assert time.monotonic() - t0 >= 0.3 and not c.patient and waits == ["listed"]
         assert (tmp_path / "mine.txt").read_text() == ""  # listed while compiling, unlisted after
     finally:
         c.uninstall()
