@@ -12,11 +12,12 @@ compiles a kernel the other is compiling: each process lists the kernels it is c
 small file (:class:`Coordinator`), and the other waits for those, then loads them from the cache.
 The run stops the helper after its first step, when everything a step calls is compiled.
 
-The helper runs only in a single run (not in a multirun's workers, which share the cores
-already), with ``run.compile_helper`` on, on at least two cores, and when its arrays fit beside
-the run's (:meth:`CompileHelper._fits`); it runs at a lower priority, with one numba thread,
-and ends with the run (or when it dies).  Its results are never read: at worst it costs the
-run a little memory for a minute.  docs/performance.md#start-up has the measurements.
+The helper runs only in a single run from the command line (not in a multirun's workers,
+which share the cores already, nor through ``steamlab.api``), with ``run.compile_helper`` on,
+on at least two cores, and when its arrays fit beside the run's (:meth:`CompileHelper._fits`);
+it runs at a lower priority, with one numba thread, and ends with the run (or when it dies).
+Its results are never read: at worst it costs the run a little memory for a minute.
+docs/performance.md#start-up has the measurements.
 """
 
 from __future__ import annotations
