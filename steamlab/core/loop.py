@@ -48,6 +48,10 @@ class Progress(outputs.Output):
         """numba compiles kernel ``name`` (``done`` finished, ``seconds`` so far): say so on the bar."""
         self.bar.set_postfix_str(f"compiling {name} ({done} kernels, {seconds:.0f} s; first run only)", refresh=True)
 
+    def waiting(self, name: str) -> None:
+        """The run waits for kernel ``name``, which the compile helper is compiling: say so on the bar."""
+        self.bar.set_postfix_str(f"waiting for {name} (a helper process compiles it; first run only)", refresh=True)
+
 
 class GuardOutput(outputs.Output):
     """The blow-up guard on its schedule (``run.check_every`` and the last step)."""
@@ -184,19 +188,21 @@ class Simulation:
         if self.helper is not None:
             self.helper.stop()
 
+    def _bar(self) -> Progress | None:
+        """The progress bar, if the run has one (none yet while ``__init__`` builds the outputs)."""
+        return next((o for o in getattr(self, "outputs", []) if isinstance(o, Progress)), None)
+
     def _waiting(self, name: str) -> None:
-        """The run waits for kernel ``name``, which the compile helper is compiling: on the bar."""
-        bars = [o for o in getattr(self, "outputs", []) if isinstance(o, Progress)]  # none yet in __init__
-        if bars:
-            msg = f"waiting for {name} (a helper process compiles it; first run only)"
-            bars[0].bar.set_postfix_str(msg, refresh=True)
+        bar = self._bar()
+        if bar is not None:
+            bar.waiting(name)
 
     def _compiling(self, name: str, done: int, seconds: float) -> None:
         """A kernel starts compiling: on the progress bar if there is one, else one log line at the first."""
         self._start_helper()
-        bars = [o for o in self.outputs if isinstance(o, Progress)]
-        if bars:
-            bars[0].compiling(name, done, seconds)
+        bar = self._bar()
+        if bar is not None:
+            bar.compiling(name, done, seconds)
         elif done == 0 and seconds == 0.0:
             log.info("compiling numba kernels for these numerics (the first run only: they are cached afterwards)")
 
