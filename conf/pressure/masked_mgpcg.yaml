@@ -7,4 +7,5 @@ tol: 1.0e-6
 max_iter: 500
 warm_start: true
 smoothing: 2
+boundary_sweeps: 1   # extra sweeps of only the rows beside solids, before and after each coarse correction
 coarse_sweeps: 20

@@ -66,6 +66,51 @@ def neighbours(x, k, j, i, fu, fv, fw, bx, by):
     return s
 
 
+def plain_rows(fu, fv, fw, diag) -> np.ndarray:
+    """1 for each row (k, j) whose interior cells, i = 1 .. nx - 2, share their face weights (the
+    x-faces between them, the y- and z-faces on each side) and their diagonal, else 0 (uint8,
+    shape (nz, ny)).  Such a row, open air or solid through, takes its weights once
+    (:func:`row_weights`) and skips the weight arrays (:func:`plain_neighbours`): in the teacup
+    at 64^3 four rows in five are plain."""
+    nz, ny, nx = diag.shape
+    if nx < 3:
+        return np.zeros((nz, ny), np.uint8)
+
+    def same(a):
+        return np.all(a == a[..., :1], axis=-1)
+
+    inner = slice(1, nx - 1)
+    rows = same(fu[:, :, 1:nx]) & same(diag[:, :, inner])
+    rows &= same(fv[:, :-1, inner]) & same(fv[:, 1:, inner]) & same(fw[:-1, :, inner]) & same(fw[1:, :, inner])
+    return rows.astype(np.uint8)
+
+
+@jit
+def row_weights(fu, fv, fw, k, j, i, bx, by):
+    """The neighbour rows and the weights, factors included, of the neighbours of an interior cell
+    i of row (k, j): (jm, jp, km, kp, w_x, w_y-, w_y+, w_z-, w_z+), which every interior cell of a
+    plain row shares (:func:`plain_rows`)."""
+    nz, ny = fw.shape[0] - 1, fv.shape[1] - 1
+    jm, cjm, jp, cjp = axis_step(j, ny, by == PERIODIC)
+    km, ckm, kp, ckp = axis_step(k, nz, False)
+    wx = 1.0 * fu[k, j, i]
+    return jm, jp, km, kp, wx, cjm * fv[k, j, i], cjp * fv[k, j + 1, i], ckm * fw[k, j, i], ckp * fw[k + 1, j, i]
+
+
+@jit(inline="always")
+def plain_neighbours(x, k, j, i, rw):
+    """:func:`neighbours` of an interior cell of a plain row with its row's weights ``rw``
+    (:func:`row_weights`): the same sum in the same order, so the same bits."""
+    jm, jp, km, kp, wx, wjm, wjp, wkm, wkp = rw
+    s = wx * x[k, j, i - 1]
+    s += wx * x[k, j, i + 1]
+    s += wjm * x[k, jm, i]
+    s += wjp * x[k, jp, i]
+    s += wkm * x[km, j, i]
+    s += wkp * x[kp, j, i]
+    return s
+
+
 @jit(inline="always")
 def _row(x, k, j, i, fu, fv, fw, diag, bx, by):
     """(A x) at cell (k, j, i): ``diag`` x_c minus :func:`neighbours` (module docstring)."""
@@ -93,52 +138,86 @@ def diagonal(fu, fv, fw, dead, bx, by, out):
                 out[k, j, i] = d if d > 0 else 1.0  # a fluid cell walled in on all sides: p = 0 too
 
 
+@jit(inline="always")
+def _row_span(x, k, j, plain_row):
+    """The cells of row (k, j) that :func:`plain_neighbours` may take, [lo, hi): the interior of a
+    plain row, else none (lo = hi = nx)."""
+    nx = x.shape[2]
+    return (1, nx - 1) if plain_row else (nx, nx)
+
+
 @jit(parallel=True)
-def matvec_dot(x, out, fu, fv, fw, diag, bx, by, partial):
-    """out = A x; returns x . A x (deterministic)."""
+def matvec_dot(x, out, fu, fv, fw, diag, plain, bx, by, partial):
+    """out = A x; returns x . A x (deterministic).  The interior of a plain row runs without the
+    weight arrays, in the same order and to the same bits."""
     nz, ny, nx = x.shape
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
-            for i in range(nx):
+            lo, hi = _row_span(x, k, j, plain[k, j])
+            for i in range(min(lo, nx)):
                 a = _row(x, k, j, i, fu, fv, fw, diag, bx, by)
                 out[k, j, i] = a
                 acc += x[k, j, i] * a
+            if lo < hi:
+                rw = row_weights(fu, fv, fw, k, j, lo, bx, by)
+                dr = diag[k, j, lo]
+                for i in range(lo, hi):
+                    a = dr * x[k, j, i] - plain_neighbours(x, k, j, i, rw)
+                    out[k, j, i] = a
+                    acc += x[k, j, i] * a
+                for i in range(hi, nx):
+                    a = _row(x, k, j, i, fu, fv, fw, diag, bx, by)
+                    out[k, j, i] = a
+                    acc += x[k, j, i] * a
         partial[k] = acc
     return sum_partials(partial, nz)
 
 
 @jit(inline="always")
-def _residual_slab(b, x, r, k, fu, fv, fw, diag, bx, by):
+def _residual_slab(b, x, r, k, fu, fv, fw, diag, plain, bx, by):
     acc = 0.0
+    nx = x.shape[2]
     for j in range(x.shape[1]):
-        for i in range(x.shape[2]):
+        lo, hi = _row_span(x, k, j, plain[k, j])
+        for i in range(min(lo, nx)):
             a = b[k, j, i] - _row(x, k, j, i, fu, fv, fw, diag, bx, by)
             r[k, j, i] = a
             acc += a * a
+        if lo < hi:
+            rw = row_weights(fu, fv, fw, k, j, lo, bx, by)
+            dr = diag[k, j, lo]
+            for i in range(lo, hi):
+                a = b[k, j, i] - (dr * x[k, j, i] - plain_neighbours(x, k, j, i, rw))
+                r[k, j, i] = a
+                acc += a * a
+            for i in range(hi, nx):
+                a = b[k, j, i] - _row(x, k, j, i, fu, fv, fw, diag, bx, by)
+                r[k, j, i] = a
+                acc += a * a
     return acc
 
 
 @jit(parallel=True)
-def _residual_par(b, x, r, fu, fv, fw, diag, bx, by, partial):
+def _residual_par(b, x, r, fu, fv, fw, diag, plain, bx, by, partial):
     for k in prange(x.shape[0]):
-        partial[k] = _residual_slab(b, x, r, k, fu, fv, fw, diag, bx, by)
+        partial[k] = _residual_slab(b, x, r, k, fu, fv, fw, diag, plain, bx, by)
 
 
 @jit
-def _residual_ser(b, x, r, fu, fv, fw, diag, bx, by, partial):
+def _residual_ser(b, x, r, fu, fv, fw, diag, plain, bx, by, partial):
     for k in range(x.shape[0]):
-        partial[k] = _residual_slab(b, x, r, k, fu, fv, fw, diag, bx, by)
+        partial[k] = _residual_slab(b, x, r, k, fu, fv, fw, diag, plain, bx, by)
 
 
 @jit
-def residual(b, x, r, fu, fv, fw, diag, bx, by, partial):
+def residual(b, x, r, fu, fv, fw, diag, plain, bx, by, partial):
     """r = b - A x; returns ||r||^2 (deterministic; serial on small grids, see
     :data:`steamlab.kernels.mac.SERIAL_CELLS`)."""
     if x.size <= SERIAL_CELLS:
-        _residual_ser(b, x, r, fu, fv, fw, diag, bx, by, partial)
+        _residual_ser(b, x, r, fu, fv, fw, diag, plain, bx, by, partial)
     else:
-        _residual_par(b, x, r, fu, fv, fw, diag, bx, by, partial)
+        _residual_par(b, x, r, fu, fv, fw, diag, plain, bx, by, partial)
     return sum_partials(partial, x.shape[0])
 
 
@@ -230,20 +309,21 @@ def region_mean(a, label, total, count):
 
 @jit(inline="always")
 def masked_apply(op, x, out, partial):
-    """``out = A x`` for :func:`steamlab.kernels.krylov.pcg`, ``op = (fu, fv, fw, diag, bx, by)``."""
-    fu, fv, fw, diag, bx, by = op
-    return matvec_dot(x, out, fu, fv, fw, diag, bx, by, partial)
+    """``out = A x`` for :func:`steamlab.kernels.krylov.pcg`, ``op = (fu, fv, fw, diag, plain, bx, by)``."""
+    fu, fv, fw, diag, plain, bx, by = op
+    return matvec_dot(x, out, fu, fv, fw, diag, plain, bx, by, partial)
 
 
 @jit(inline="always")
 def masked_residual(op, b, x, r, partial):
-    """``r = b - A x`` for :func:`steamlab.kernels.krylov.pcg`, ``op = (fu, fv, fw, diag, bx, by)``."""
-    fu, fv, fw, diag, bx, by = op
-    return residual(b, x, r, fu, fv, fw, diag, bx, by, partial)
+    """``r = b - A x`` for :func:`steamlab.kernels.krylov.pcg`, ``op = (fu, fv, fw, diag, plain, bx, by)``."""
+    fu, fv, fw, diag, plain, bx, by = op
+    return residual(b, x, r, fu, fv, fw, diag, plain, bx, by, partial)
 
 
 class MaskedWorkspace(Workspace):
-    """The matrix of the open faces (``sol`` the solids, ``diag`` A's diagonal), the CG vectors
+    """The matrix of the open faces (``sol`` the solids, ``diag`` A's diagonal, ``plain`` its plain
+    rows), the CG vectors
     and the closed regions, besides :class:`steamlab.pressure.Workspace`'s arrays; a solver's
     workspace adds its preconditioner."""
 
@@ -259,6 +339,7 @@ class MaskedWorkspace(Workspace):
         self.bx, self.by = bx, by
         self.diag = np.zeros(grid.shape)
         diagonal(sol.fu, sol.fv, sol.fw, sol.cell, bx, by, self.diag)
+        self.plain = plain_rows(sol.fu, sol.fv, sol.fw, self.diag)
         self.r, self.z, self.s, self.q = (np.zeros(grid.shape) for _ in range(4))
         self.region = np.zeros(grid.shape, np.int64)
         self.n_regions = closed_regions(

@@ -17,9 +17,13 @@ that see the solids:
   restriction, so it takes no part (its column of P is dropped, on both sides).
 - **Smoother**: red-black Gauss-Seidel on the masked operator,
   ``x_c = (b_c + sum_f w_f x_nb(f)) / d_c``, ``smoothing`` sweeps red then black before the
-  coarse correction and as many black then red, each colour in reverse order, after it (the
-  adjoint).  Within a colour the k-slabs are independent (z is never periodic), so the sweep
-  runs in parallel and is bit-identical for any thread count.
+  coarse correction, then ``boundary_sweeps`` more of only the rows beside solids (the rows
+  that are not plain, :func:`steamlab.pressure.masked.plain_rows`: extra smoothing where the
+  coarse levels see the solids least well, as McAdams et al. smooth their boundary band);
+  after it the same in the adjoint order (band sweeps first, black then red, each colour in
+  reverse order).  Within a colour the k-slabs are independent (z is never periodic), so the
+  sweep runs in parallel and is bit-identical for any thread count.  The interior of a plain
+  row takes its weights once and runs 1.25x faster, to the same bits.
 - **Coarsest level**: a dense pseudo-inverse of its matrix when it has at most
   ``DENSE_MAX`` cells (a closed box or a sealed region makes it singular), otherwise
   ``coarse_sweeps`` symmetric sweep pairs from zero.
@@ -28,7 +32,7 @@ With R = P^T / 2, adjoint smoothers and a symmetric coarse solve the V-cycle is 
 positive definite operator, a valid CG preconditioner (the tests check <M^-1 a, c> =
 <a, M^-1 c> and <M^-1 a, a> > 0 with solids).  Where closed regions exist, the
 preconditioned residual is projected onto zero mean over each of them.  On the teacup at
-64^3 it takes 8 CG iterations a step where ``masked_mic0`` takes 43 (docs/performance.md#solids).
+64^3 it takes 7 to 8 CG iterations a step where ``masked_mic0`` takes 43 (docs/performance.md#solids).
 """
 
 from __future__ import annotations
@@ -53,8 +57,11 @@ from steamlab.pressure.masked import (
     masked_apply,
     masked_residual,
     neighbours,
+    plain_neighbours,
+    plain_rows,
     region_mean,
     residual,
+    row_weights,
 )
 from steamlab.pressure.mgpcg import (
     DENSE_MAX,
@@ -71,58 +78,81 @@ from steamlab.pressure.mgpcg import (
 
 
 @jit(inline="always")
-def _colour_slab(x, b, inv_d, fu, fv, fw, k, bx, by, colour, reverse):
+def _relax(x, b, inv_d, fu, fv, fw, k, j, i, bx, by):
+    """Gauss-Seidel at cell (k, j, i): ``x_c = (b_c + sum_f w_f x_nb(f)) / d_c``."""
+    x[k, j, i] = (b[k, j, i] + neighbours(x, k, j, i, fu, fv, fw, bx, by)) * inv_d[k, j, i]
+
+
+@jit(inline="always")
+def _colour_slab(x, b, inv_d, fu, fv, fw, plain, k, bx, by, colour, reverse, band):
     """Relax the cells of slab k with (i + j + k) % 2 == colour:
     ``x_c = (b_c + sum_f w_f x_nb(f)) / d_c``.  Cells of one colour are independent but across an
     odd periodic side (rows 0 and ny - 1, cells 0 and nx - 1), so ``reverse`` takes the last row
-    first and the last cell of each row first: the adjoint order.  (Rows walked backwards were
-    2x slower.)"""
+    first and the last cell of each row before the first: the adjoint order.  (Rows walked
+    backwards were 2x slower.)  A plain row (:func:`steamlab.pressure.masked.plain_rows`) relaxes
+    its interior cells with the row's weights, as the box's sweep does (1.25x faster, the same
+    bits); ``band`` relaxes only the rows that are not plain."""
     ny, nx = x.shape[1], x.shape[2]
     k = np.int64(k)  # a prange index may be unsigned, and unsigned - signed is float in numba
     for jj in range(ny):
         j = (ny - 1 if jj == 0 else jj - 1) if reverse else jj
         i0 = (colour + j + k) & 1
+        if plain[k, j]:
+            if band:
+                continue
+            last = i0 + ((nx - 1 - i0) // 2) * 2 == nx - 1
+            if reverse and last:
+                _relax(x, b, inv_d, fu, fv, fw, k, j, nx - 1, bx, by)
+            if i0 == 0:
+                _relax(x, b, inv_d, fu, fv, fw, k, j, 0, bx, by)
+            rw = row_weights(fu, fv, fw, k, j, 1, bx, by)
+            idr = inv_d[k, j, 1]
+            for i in range(2 - i0, nx - 1, 2):
+                x[k, j, i] = (b[k, j, i] + plain_neighbours(x, k, j, i, rw)) * idr
+            if last and not reverse:
+                _relax(x, b, inv_d, fu, fv, fw, k, j, nx - 1, bx, by)
+            continue
         n = (nx - i0 + 1) // 2
         for m in range(n):
             i = (i0 + 2 * (n - 1) if m == 0 else i0 + 2 * (m - 1)) if reverse else i0 + 2 * m
-            x[k, j, i] = (b[k, j, i] + neighbours(x, k, j, i, fu, fv, fw, bx, by)) * inv_d[k, j, i]
+            _relax(x, b, inv_d, fu, fv, fw, k, j, i, bx, by)
 
 
 @jit(parallel=True)
-def _colour_par(x, b, inv_d, fu, fv, fw, bx, by, colour, reverse):
+def _colour_par(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, reverse, band):
     for k in prange(x.shape[0]):
-        _colour_slab(x, b, inv_d, fu, fv, fw, k, bx, by, colour, reverse)
+        _colour_slab(x, b, inv_d, fu, fv, fw, plain, k, bx, by, colour, reverse, band)
 
 
 @jit
-def _colour_ser(x, b, inv_d, fu, fv, fw, bx, by, colour, reverse):
+def _colour_ser(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, reverse, band):
     for k in range(x.shape[0]):
-        _colour_slab(x, b, inv_d, fu, fv, fw, k, bx, by, colour, reverse)
+        _colour_slab(x, b, inv_d, fu, fv, fw, plain, k, bx, by, colour, reverse, band)
 
 
 @jit
-def colour_pass(x, b, inv_d, fu, fv, fw, bx, by, colour, reverse):
+def colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, reverse, band):
     """Gauss-Seidel on every cell of one colour, in place (parallel over k, serial on small grids)."""
     if x.size <= SERIAL_CELLS:
-        _colour_ser(x, b, inv_d, fu, fv, fw, bx, by, colour, reverse)
+        _colour_ser(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, reverse, band)
     else:
-        _colour_par(x, b, inv_d, fu, fv, fw, bx, by, colour, reverse)
+        _colour_par(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, reverse, band)
 
 
 @jit
-def sweep_forward(x, b, inv_d, fu, fv, fw, bx, by):
+def sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, band):
     """One red-black sweep on the masked operator: red (colour 0) then black.  (Both colours in
     one pass over memory, as ``pressure=sor`` does, gained nothing here: this sweep is
     compute-bound.)"""
-    colour_pass(x, b, inv_d, fu, fv, fw, bx, by, 0, False)
-    colour_pass(x, b, inv_d, fu, fv, fw, bx, by, 1, False)
+    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 0, False, band)
+    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 1, False, band)
 
 
 @jit
-def sweep_backward(x, b, inv_d, fu, fv, fw, bx, by):
+def sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, band):
     """The adjoint of :func:`sweep_forward`: black then red, each in reverse order."""
-    colour_pass(x, b, inv_d, fu, fv, fw, bx, by, 1, True)
-    colour_pass(x, b, inv_d, fu, fv, fw, bx, by, 0, True)
+    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 1, True, band)
+    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 0, True, band)
 
 
 @jit(parallel=True)
@@ -163,10 +193,16 @@ def faces(buf, offs, dims, lv, axis):
 
 
 @jit
+def rows(buf, offr, dims, lv):
+    """Level ``lv``'s view of the flat buffer of its plain-row flags, shape (nz, ny)."""
+    return buf[offr[lv] : offr[lv + 1]].reshape((dims[lv, 0], dims[lv, 1]))
+
+
+@jit
 def vcycle(lv_data, cycle):
     """Level 0 of ``xs`` = the V-cycle applied to level 0 of ``bs`` (flat level buffers)."""
-    xs, bs, rs, ds, ids, lives, wus, wvs, wws, offs, offu, offv, offw, dims, t1s, t2s, partial = lv_data
-    nlev, minv, dense, nu, ncs, bx, by, bt = cycle
+    xs, bs, rs, ds, ids, lives, wus, wvs, wws, plains, offs, offu, offv, offw, offr, dims, t1s, t2s, partial = lv_data
+    nlev, minv, dense, nu, nb, ncs, bx, by, bt = cycle
     for lv in range(nlev - 1):
         x = level(xs, offs, dims, lv)
         b = level(bs, offs, dims, lv)
@@ -174,11 +210,14 @@ def vcycle(lv_data, cycle):
         fu = faces(wus, offu, dims, lv, 0)
         fv = faces(wvs, offv, dims, lv, 1)
         fw = faces(wws, offw, dims, lv, 2)
+        plain = rows(plains, offr, dims, lv)
         fill(x, 0.0)
         for _ in range(nu):
-            sweep_forward(x, b, inv_d, fu, fv, fw, bx, by)
+            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
+        for _ in range(nb):
+            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, True)
         r = level(rs, offs, dims, lv)
-        residual(b, x, r, fu, fv, fw, level(ds, offs, dims, lv), bx, by, partial)
+        residual(b, x, r, fu, fv, fw, level(ds, offs, dims, lv), plain, bx, by, partial)
         nz, ny, nx = x.shape
         nyc = dims[lv + 1, 1]
         nxc = dims[lv + 1, 2]
@@ -195,10 +234,11 @@ def vcycle(lv_data, cycle):
         fu = faces(wus, offu, dims, lv, 0)
         fv = faces(wvs, offv, dims, lv, 1)
         fw = faces(wws, offw, dims, lv, 2)
+        plain = rows(plains, offr, dims, lv)
         fill(x, 0.0)
         for _ in range(ncs):
-            sweep_forward(x, b, inv_d, fu, fv, fw, bx, by)
-            sweep_backward(x, b, inv_d, fu, fv, fw, bx, by)
+            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
+            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
     for lv in range(nlev - 2, -1, -1):
         x = level(xs, offs, dims, lv)
         b = level(bs, offs, dims, lv)
@@ -206,12 +246,15 @@ def vcycle(lv_data, cycle):
         fu = faces(wus, offu, dims, lv, 0)
         fv = faces(wvs, offv, dims, lv, 1)
         fw = faces(wws, offw, dims, lv, 2)
+        plain = rows(plains, offr, dims, lv)
         nz, ny, nx = x.shape
         nyc = dims[lv + 1, 1]
         nxc = dims[lv + 1, 2]
         prolong_add(level(xs, offs, dims, lv + 1), x, scratch(t1s, nz, ny, nxc), scratch(t2s, nz, nyc, nxc), bx, by, bt)
+        for _ in range(nb):
+            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, True)
         for _ in range(nu):
-            sweep_backward(x, b, inv_d, fu, fv, fw, bx, by)
+            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
 
 
 @jit
@@ -229,7 +272,7 @@ def precondition(pc, r, z, partial):
 @jit
 def masked_mgpcg_solve(b, bb, x, r, z, s, q, op, pc, partial, tol, max_iter, warm):
     """Solve A x = b in place by V-cycle-preconditioned CG on the matrix of the open faces
-    (``op = (fu, fv, fw, diag, bx, by)``); returns (iterations, ||b - A x|| / ||b||), restarting
+    (``op = (fu, fv, fw, diag, plain, bx, by)``); returns (iterations, ||b - A x|| / ||b||), restarting
     from the true residual where the recursive one drifted (:func:`steamlab.kernels.krylov.pcg`)."""
     target = tol * tol * bb
     it, rr = pcg(
@@ -287,6 +330,7 @@ class MaskedMgWorkspace(MaskedWorkspace):
         self.offu = _offsets([a * b * (c + 1) for a, b, c in shapes])
         self.offv = _offsets([a * (b + 1) * c for a, b, c in shapes])
         self.offw = _offsets([(a + 1) * b * c for a, b, c in shapes])
+        self.offr = _offsets([a * b for a, b, _ in shapes])
         total = int(self.offs[-1])
         self.xs, self.bs, self.rs, self.ds, self.ids, self.lives = (np.zeros(total) for _ in range(6))
         self.wus = np.zeros(int(self.offu[-1]), np.float32)
@@ -304,6 +348,14 @@ class MaskedMgWorkspace(MaskedWorkspace):
             live[...] = open_sum > 0
             diagonal(wu, wv, ww, (live == 0).view(np.uint8), bx, by, self._view(self.ds, lv))
         self.ids[...] = 1.0 / self.ds
+        self.plains = np.zeros(int(self.offr[-1]), np.uint8)
+        for lv, (nz, ny, nx) in enumerate(shapes):
+            self.plains[self.offr[lv] : self.offr[lv + 1]] = plain_rows(
+                self._faces(self.wus, self.offu, lv, (nz, ny, nx + 1)),
+                self._faces(self.wvs, self.offv, lv, (nz, ny + 1, nx)),
+                self._faces(self.wws, self.offw, lv, (nz + 1, ny, nx)),
+                self._view(self.ds, lv),
+            ).ravel()
         n0 = sizes[0]
         self.t1s = np.zeros(max(1, n0 // 2))
         self.t2s = np.zeros(max(1, n0 // 4))
@@ -355,10 +407,12 @@ class MaskedMgWorkspace(MaskedWorkspace):
             self.wus,
             self.wvs,
             self.wws,
+            self.plains,
             self.offs,
             self.offu,
             self.offv,
             self.offw,
+            self.offr,
             self.dims,
             self.t1s,
             self.t2s,
@@ -369,6 +423,7 @@ class MaskedMgWorkspace(MaskedWorkspace):
             self.minv,
             self.dense,
             int(params.smoothing),
+            int(params.boundary_sweeps),
             int(params.coarse_sweeps),
             bx,
             by,
@@ -390,10 +445,12 @@ class MaskedMgWorkspace(MaskedWorkspace):
 @dataclass
 class MaskedMgpcgParams(MgpcgParams):
     """``mgpcg``'s parameters (:class:`~steamlab.pressure.mgpcg.MgpcgParams`), with a higher CG
-    iteration cap for the harder problems of solid scenes."""
+    iteration cap for the harder problems of solid scenes, and ``boundary_sweeps``: extra sweeps,
+    before and after each coarse correction, of only the rows beside solids (0 for none)."""
 
     name: str = "masked_mgpcg"
     max_iter: int = 500
+    boundary_sweeps: int = 1
 
 
 @register("pressure", "masked_mgpcg", MaskedMgpcgParams)
@@ -415,6 +472,7 @@ class MaskedMgpcg(MaskedProjection):
         check_common(params)
         check_int(params.smoothing, "smoothing")
         check_int(params.coarse_sweeps, "coarse_sweeps")
+        check_int(params.boundary_sweeps, "boundary_sweeps", low=0)
 
     def make_workspace(self, grid: MacGrid) -> MaskedMgWorkspace:
         return MaskedMgWorkspace(grid, self.solids)
@@ -430,7 +488,7 @@ class MaskedMgpcg(MaskedProjection):
             ws.z,
             ws.s,
             ws.q,
-            (sol.fu, sol.fv, sol.fw, ws.diag, ws.bx, ws.by),
+            (sol.fu, sol.fv, sol.fw, ws.diag, ws.plain, ws.bx, ws.by),
             ws.cycle(pr),
             ws.partial,
             float(pr.tol),

@@ -93,13 +93,13 @@ def masked_precondition(pc, r, z, partial):
 
 
 @jit
-def masked_pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, inv_e, bx, by, partial, tol, max_iter, warm):
+def masked_pcg(b, bb, x, r, z, s, q, fu, fv, fw, diag, plain, inv_e, bx, by, partial, tol, max_iter, warm):
     """Solve A x = b to ||b - A x|| <= tol ||b|| by plain CG (one pass, no restart; the reported
     residual is the recursively updated one); returns (iterations, relative residual)."""
     it, rr = pcg(
         masked_apply,
         masked_residual,
-        (fu, fv, fw, diag, bx, by),
+        (fu, fv, fw, diag, plain, bx, by),
         masked_precondition,
         (fu, fv, fw, inv_e),
         b,
@@ -172,6 +172,7 @@ class MaskedMic0(MaskedProjection):
             sol.fv,
             sol.fw,
             ws.diag,
+            ws.plain,
             ws.inv_e,
             ws.bx,
             ws.by,

@@ -336,16 +336,18 @@ def _preconditioned(ws, params, vecs):
     return zs
 
 
+@pytest.mark.parametrize("band", [0, 2])
 @pytest.mark.parametrize("geom", ["cup", "cavities", "sealed", "blocks"])
 @pytest.mark.parametrize("sides,top", BOUNDARIES, ids=BC_IDS)
-def test_masked_vcycle_is_a_symmetric_positive_definite_preconditioner(geom, sides, top):
+def test_masked_vcycle_is_a_symmetric_positive_definite_preconditioner(geom, sides, top, band):
     """Symmetric and positive on the vectors A can produce (zero sum over each closed region, 0 in
-    the solid cells), and linear; the levels: cup 4 (dense 2 x 3 x 2), cavities 2 (dense), sealed 1
-    (560 cells: smoothed), blocks 1 (dense: the exact inverse)."""
+    the solid cells), and linear, with and without extra sweeps of the rows beside solids; the
+    levels: cup 4 (dense 2 x 3 x 2), cavities 2 (dense), sealed 1 (560 cells: smoothed), blocks 1
+    (dense: the exact inverse)."""
     g, cell = GEOMETRIES[geom](sides, top)
     sol = Solids.from_mask(g, cell)
     ws = MaskedMgWorkspace(g, sol)
-    params = MaskedMgpcgParams()
+    params = MaskedMgpcgParams(boundary_sweeps=band)
     rng = np.random.default_rng(11)
     vecs = []
     for _ in range(3):
@@ -366,8 +368,74 @@ def test_masked_vcycle_is_a_symmetric_positive_definite_preconditioner(geom, sid
         az = np.zeros(g.shape)
         from steamlab.pressure.masked import matvec_dot
 
-        matvec_dot(zs[0], az, sol.fu, sol.fv, sol.fw, ws.diag, ws.bx, ws.by, np.zeros(g.nz))
+        matvec_dot(zs[0], az, sol.fu, sol.fv, sol.fw, ws.diag, ws.plain, ws.bx, ws.by, np.zeros(g.nz))
         np.testing.assert_allclose(az, vecs[0], rtol=0, atol=1e-10 * np.abs(vecs[0]).max())
+
+
+def cup_geometry_32(sides="wall", top="open"):
+    """32 x 24 x 20 with a cup: a tube of solid cells on the floor, with five levels of rows."""
+    g = MacGrid(32, 24, 20, h=1.0, sides=sides, top=top)
+    k, j, i = np.indices(g.shape)
+    r2 = (i + 0.5 - 14.0) ** 2 + (j + 0.5 - 12.0) ** 2
+    return g, ((r2 <= 64.0) & (r2 >= 30.0) & (k < 9)).astype(np.uint8)
+
+
+@pytest.mark.parametrize("geom", ["cup32", "cup", "cavities", "sealed", "blocks"])
+@pytest.mark.parametrize("sides,top", BOUNDARIES, ids=BC_IDS)
+def test_plain_rows_give_the_general_stencils_bits(geom, sides, top):
+    """The plain rows' fast path (:func:`steamlab.pressure.masked.plain_rows`) of the sweeps, the
+    residual and the matrix-vector product gives the general path's result to the last bit, on
+    every level of the hierarchy (fractional coarse weights included), and it is taken: the cup
+    has plain rows and rows beside the solids on its finest level."""
+    from steamlab.pressure import masked_mgpcg as mm
+    from steamlab.pressure.masked import matvec_dot, residual
+
+    g, cell = cup_geometry_32(sides, top) if geom == "cup32" else GEOMETRIES[geom](sides, top)
+    sol = Solids.from_mask(g, cell)
+    ws = MaskedMgWorkspace(g, sol)
+    np.testing.assert_array_equal(ws.plain, mm.rows(ws.plains, ws.offr, ws.dims, 0))
+    if geom == "cup32":
+        assert 0.3 < ws.plain.mean() < 0.95
+    rng = np.random.default_rng(3)
+    partial = np.zeros(g.nz)
+    for lv in range(ws.nlev):
+        x0 = rng.standard_normal(ws.shapes[lv])
+        b = rng.standard_normal(ws.shapes[lv])
+        fu, fv, fw = (
+            mm.faces(buf, off, ws.dims, lv, a)
+            for a, (buf, off) in enumerate(((ws.wus, ws.offu), (ws.wvs, ws.offv), (ws.wws, ws.offw)))
+        )
+        d, inv_d = ws._view(ws.ds, lv), ws._view(ws.ids, lv)
+        plain = mm.rows(ws.plains, ws.offr, ws.dims, lv)
+        out = {}
+        for flags in (plain, np.zeros_like(plain)):
+            got = []
+            for sweep in (mm.sweep_forward, mm.sweep_backward):
+                for band in (False, True):
+                    x = x0.copy()
+                    sweep(x, b, inv_d, fu, fv, fw, flags, ws.bx, ws.by, band and flags is plain)
+                    got.append(x)
+            r = np.zeros(x0.shape)
+            got.append(residual(b, x0, r, fu, fv, fw, d, flags, ws.bx, ws.by, partial))
+            got.append(r)
+            r = np.zeros(x0.shape)
+            got.append(matvec_dot(x0, r, fu, fv, fw, d, flags, ws.bx, ws.by, partial))
+            got.append(r)
+            out[flags is plain] = got
+        fast, general = out[True], out[False]
+        for m in (0, 2, 4, 5, 6, 7):  # the full sweeps, the residual and the product
+            np.testing.assert_array_equal(fast[m], general[m])
+        # a band sweep relaxes only the rows beside solids: the plain rows keep their values, and
+        # the colour it relaxes last solves its own equations (its neighbours are final)
+        band_rows = np.repeat(plain[:, :, None] == 0, x0.shape[2], axis=2)
+        k, j, i = np.indices(x0.shape)
+        for m, last_colour in ((1, 1), (3, 0)):
+            np.testing.assert_array_equal(fast[m][~band_rows], x0[~band_rows])
+            ax = np.zeros(x0.shape)
+            matvec_dot(fast[m], ax, fu, fv, fw, d, plain, ws.bx, ws.by, partial)
+            sel = band_rows & ((i + j + k) % 2 == last_colour)
+            if g.sides != "periodic":  # an odd periodic row's two end cells share a colour
+                np.testing.assert_allclose(ax[sel], b[sel], rtol=0, atol=1e-12 * np.abs(b).max())
 
 
 @pytest.mark.parametrize("shape", [(16, 8, 12), (10, 12, 14), (8, 8, 8)])
