@@ -358,8 +358,9 @@ class MaskedProjection(Projection):
 
     @classmethod
     def memory_bytes(cls, params, grid: MacGrid, itemsize: int, solids: bool = False, **context) -> int:
-        """The workspace, and the open-face masks (uint8) it makes for itself in a box without solids."""
-        own = 0 if solids else grid.ncells + grid.nfaces
+        """The workspace, its plain-row flags, and the open-face masks (uint8) it makes for itself in a
+        box without solids."""
+        own = grid.shape[0] * grid.shape[1] + (0 if solids else grid.ncells + grid.nfaces)
         return super().memory_bytes(params, grid, itemsize) + own
 
     def __init__(self, params, grid: MacGrid | None = None, solids: Solids | None = None, **context):

@@ -460,12 +460,14 @@ class MaskedMgpcg(MaskedProjection):
     @classmethod
     def memory_bytes(cls, params, grid: MacGrid, itemsize: int, solids: bool = False, **context) -> int:
         """The masked workspace; x, b, r, the diagonal, its inverse and the live mask on every
-        level; three float32 face arrays per level; the transfer scratch; the dense inverse."""
+        level; three float32 face arrays and the plain-row flags per level; the transfer scratch;
+        the dense inverse."""
         shapes = level_shapes(grid.shape)
         sizes = [a * b * c for a, b, c in shapes]
         nfaces = sum(3 * a * b * c + a * b + b * c + a * c for a, b, c in shapes)
         dense = 3 * sizes[-1] ** 2 if sizes[-1] <= DENSE_MAX else 1
-        own = 8 * (6 * sum(sizes) + sizes[0] // 2 + sizes[0] // 4 + dense) + 4 * nfaces
+        rows = sum(a * b for a, b, _ in shapes)  # the plain-row flags (uint8)
+        own = 8 * (6 * sum(sizes) + sizes[0] // 2 + sizes[0] // 4 + dense) + 4 * nfaces + rows
         return super().memory_bytes(params, grid, itemsize, solids=solids) + own
 
     def check_params(self, params) -> None:
