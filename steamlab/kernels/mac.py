@@ -181,17 +181,32 @@ def fill(a, value):
         _fill_par(a, value)
 
 
+@jit(inline="always")
+def _copy_slab(src, dst, k):
+    for j in range(src.shape[1]):
+        for i in range(src.shape[2]):
+            dst[k, j, i] = src[k, j, i]
+
+
 @jit(parallel=True)
 def _copy_par(src, dst):
     for k in prange(src.shape[0]):
-        dst[k] = src[k]
+        _copy_slab(src, dst, k)
+
+
+@jit
+def _copy_ser(src, dst):
+    for k in range(src.shape[0]):
+        _copy_slab(src, dst, k)
 
 
 @jit
 def copy_into(src, dst):
-    """``dst[...] = src`` (serial on small arrays, see SERIAL_CELLS)."""
+    """``dst[...] = src`` for two arrays of one 3-D shape (serial on small arrays, see SERIAL_CELLS).
+    Element by element: numba's array assignment brings its broadcasting and its error messages,
+    which took 10 s to compile."""
     if src.size <= SERIAL_CELLS:
-        dst[...] = src
+        _copy_ser(src, dst)
     else:
         _copy_par(src, dst)
 

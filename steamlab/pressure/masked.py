@@ -138,12 +138,11 @@ def diagonal(fu, fv, fw, dead, bx, by, out):
                 out[k, j, i] = d if d > 0 else 1.0  # a fluid cell walled in on all sides: p = 0 too
 
 
-@jit(inline="always")
-def _row_span(x, k, j, plain_row):
-    """The cells of row (k, j) that :func:`plain_neighbours` may take, [lo, hi): the interior of a
-    plain row, else none (lo = hi = nx)."""
-    nx = x.shape[2]
-    return (1, nx - 1) if plain_row else (nx, nx)
+@jit
+def row_value(x, k, j, i, fu, fv, fw, diag, bx, by):
+    """:func:`_row` as a call, not inlined: for the two end cells of a plain row, where the call
+    costs nothing measurable and inlining would double the kernels' compile time."""
+    return _row(x, k, j, i, fu, fv, fw, diag, bx, by)
 
 
 @jit(parallel=True)
@@ -154,22 +153,24 @@ def matvec_dot(x, out, fu, fv, fw, diag, plain, bx, by, partial):
     for k in prange(nz):
         acc = 0.0
         for j in range(ny):
-            lo, hi = _row_span(x, k, j, plain[k, j])
-            for i in range(min(lo, nx)):
-                a = _row(x, k, j, i, fu, fv, fw, diag, bx, by)
-                out[k, j, i] = a
-                acc += x[k, j, i] * a
-            if lo < hi:
-                rw = row_weights(fu, fv, fw, k, j, lo, bx, by)
-                dr = diag[k, j, lo]
-                for i in range(lo, hi):
+            if plain[k, j]:
+                a = row_value(x, k, j, 0, fu, fv, fw, diag, bx, by)
+                out[k, j, 0] = a
+                acc += x[k, j, 0] * a
+                rw = row_weights(fu, fv, fw, k, j, 1, bx, by)
+                dr = diag[k, j, 1]
+                for i in range(1, nx - 1):
                     a = dr * x[k, j, i] - plain_neighbours(x, k, j, i, rw)
                     out[k, j, i] = a
                     acc += x[k, j, i] * a
-                for i in range(hi, nx):
-                    a = _row(x, k, j, i, fu, fv, fw, diag, bx, by)
-                    out[k, j, i] = a
-                    acc += x[k, j, i] * a
+                a = row_value(x, k, j, nx - 1, fu, fv, fw, diag, bx, by)
+                out[k, j, nx - 1] = a
+                acc += x[k, j, nx - 1] * a
+                continue
+            for i in range(nx):
+                a = _row(x, k, j, i, fu, fv, fw, diag, bx, by)
+                out[k, j, i] = a
+                acc += x[k, j, i] * a
         partial[k] = acc
     return sum_partials(partial, nz)
 
@@ -179,22 +180,24 @@ def _residual_slab(b, x, r, k, fu, fv, fw, diag, plain, bx, by):
     acc = 0.0
     nx = x.shape[2]
     for j in range(x.shape[1]):
-        lo, hi = _row_span(x, k, j, plain[k, j])
-        for i in range(min(lo, nx)):
-            a = b[k, j, i] - _row(x, k, j, i, fu, fv, fw, diag, bx, by)
-            r[k, j, i] = a
+        if plain[k, j]:
+            a = b[k, j, 0] - row_value(x, k, j, 0, fu, fv, fw, diag, bx, by)
+            r[k, j, 0] = a
             acc += a * a
-        if lo < hi:
-            rw = row_weights(fu, fv, fw, k, j, lo, bx, by)
-            dr = diag[k, j, lo]
-            for i in range(lo, hi):
+            rw = row_weights(fu, fv, fw, k, j, 1, bx, by)
+            dr = diag[k, j, 1]
+            for i in range(1, nx - 1):
                 a = b[k, j, i] - (dr * x[k, j, i] - plain_neighbours(x, k, j, i, rw))
                 r[k, j, i] = a
                 acc += a * a
-            for i in range(hi, nx):
-                a = b[k, j, i] - _row(x, k, j, i, fu, fv, fw, diag, bx, by)
-                r[k, j, i] = a
-                acc += a * a
+            a = b[k, j, nx - 1] - row_value(x, k, j, nx - 1, fu, fv, fw, diag, bx, by)
+            r[k, j, nx - 1] = a
+            acc += a * a
+            continue
+        for i in range(nx):
+            a = b[k, j, i] - _row(x, k, j, i, fu, fv, fw, diag, bx, by)
+            r[k, j, i] = a
+            acc += a * a
     return acc
 
 

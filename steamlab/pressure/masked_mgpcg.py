@@ -83,6 +83,13 @@ def _relax(x, b, inv_d, fu, fv, fw, k, j, i, bx, by):
     x[k, j, i] = (b[k, j, i] + neighbours(x, k, j, i, fu, fv, fw, bx, by)) * inv_d[k, j, i]
 
 
+@jit
+def _relax_end(x, b, inv_d, fu, fv, fw, k, j, i, bx, by):
+    """:func:`_relax` as a call, not inlined: for the end cells of a plain row (inlined there it
+    doubled the solver's compile time for no measurable speed)."""
+    _relax(x, b, inv_d, fu, fv, fw, k, j, i, bx, by)
+
+
 @jit(inline="always")
 def _colour_slab(x, b, inv_d, fu, fv, fw, plain, k, bx, by, colour, reverse, band):
     """Relax the cells of slab k with (i + j + k) % 2 == colour:
@@ -102,15 +109,15 @@ def _colour_slab(x, b, inv_d, fu, fv, fw, plain, k, bx, by, colour, reverse, ban
                 continue
             last = i0 + ((nx - 1 - i0) // 2) * 2 == nx - 1
             if reverse and last:
-                _relax(x, b, inv_d, fu, fv, fw, k, j, nx - 1, bx, by)
+                _relax_end(x, b, inv_d, fu, fv, fw, k, j, nx - 1, bx, by)
             if i0 == 0:
-                _relax(x, b, inv_d, fu, fv, fw, k, j, 0, bx, by)
+                _relax_end(x, b, inv_d, fu, fv, fw, k, j, 0, bx, by)
             rw = row_weights(fu, fv, fw, k, j, 1, bx, by)
             idr = inv_d[k, j, 1]
             for i in range(2 - i0, nx - 1, 2):
                 x[k, j, i] = (b[k, j, i] + plain_neighbours(x, k, j, i, rw)) * idr
             if last and not reverse:
-                _relax(x, b, inv_d, fu, fv, fw, k, j, nx - 1, bx, by)
+                _relax_end(x, b, inv_d, fu, fv, fw, k, j, nx - 1, bx, by)
             continue
         n = (nx - i0 + 1) // 2
         for m in range(n):
@@ -143,16 +150,17 @@ def colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, reverse, band):
 def sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, band):
     """One red-black sweep on the masked operator: red (colour 0) then black.  (Both colours in
     one pass over memory, as ``pressure=sor`` does, gained nothing here: this sweep is
-    compute-bound.)"""
-    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 0, False, band)
-    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 1, False, band)
+    compute-bound.)  The colours and ``band`` are run-time values: numba compiles a callee once
+    for each literal argument it is called with."""
+    for colour in range(2):
+        colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, colour, False, band)
 
 
 @jit
 def sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, band):
     """The adjoint of :func:`sweep_forward`: black then red, each in reverse order."""
-    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 1, True, band)
-    colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 0, True, band)
+    for c in range(2):
+        colour_pass(x, b, inv_d, fu, fv, fw, plain, bx, by, 1 - c, True, band)
 
 
 @jit(parallel=True)
@@ -212,10 +220,8 @@ def vcycle(lv_data, cycle):
         fw = faces(wws, offw, dims, lv, 2)
         plain = rows(plains, offr, dims, lv)
         fill(x, 0.0)
-        for _ in range(nu):
-            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
-        for _ in range(nb):
-            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, True)
+        for m in range(nu + nb):  # nu sweeps of every row, then nb of the band beside solids
+            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, m >= nu)
         r = level(rs, offs, dims, lv)
         residual(b, x, r, fu, fv, fw, level(ds, offs, dims, lv), plain, bx, by, partial)
         nz, ny, nx = x.shape
@@ -236,9 +242,9 @@ def vcycle(lv_data, cycle):
         fw = faces(wws, offw, dims, lv, 2)
         plain = rows(plains, offr, dims, lv)
         fill(x, 0.0)
-        for _ in range(ncs):
-            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
-            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
+        for _ in range(ncs):  # every row: ``dense`` is False here, and a run-time value
+            sweep_forward(x, b, inv_d, fu, fv, fw, plain, bx, by, dense)
+            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, dense)
     for lv in range(nlev - 2, -1, -1):
         x = level(xs, offs, dims, lv)
         b = level(bs, offs, dims, lv)
@@ -251,10 +257,8 @@ def vcycle(lv_data, cycle):
         nyc = dims[lv + 1, 1]
         nxc = dims[lv + 1, 2]
         prolong_add(level(xs, offs, dims, lv + 1), x, scratch(t1s, nz, ny, nxc), scratch(t2s, nz, nyc, nxc), bx, by, bt)
-        for _ in range(nb):
-            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, True)
-        for _ in range(nu):
-            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, False)
+        for m in range(nb + nu):  # the adjoint: the band first
+            sweep_backward(x, b, inv_d, fu, fv, fw, plain, bx, by, m < nb)
 
 
 @jit
@@ -481,7 +485,18 @@ class MaskedMgpcg(MaskedProjection):
 
     def solve(self, ws: MaskedMgWorkspace, x, bb: float) -> tuple[int, float]:
         pr = self.params
-        sol = ws.sol
+        nz, ny, nx = ws.shapes[0]
+        # CG's matrix is level 0's: its float32 weights and diagonal are the open faces' exactly,
+        # and the residual kernel compiled for the V-cycle serves both (one compile, not two)
+        op = (
+            ws._faces(ws.wus, ws.offu, 0, (nz, ny, nx + 1)),
+            ws._faces(ws.wvs, ws.offv, 0, (nz, ny + 1, nx)),
+            ws._faces(ws.wws, ws.offw, 0, (nz + 1, ny, nx)),
+            ws._view(ws.ds, 0),
+            ws.plain,
+            ws.bx,
+            ws.by,
+        )
         return masked_mgpcg_solve(
             ws.b,
             bb,
@@ -490,7 +505,7 @@ class MaskedMgpcg(MaskedProjection):
             ws.z,
             ws.s,
             ws.q,
-            (sol.fu, sol.fv, sol.fw, ws.diag, ws.plain, ws.bx, ws.by),
+            op,
             ws.cycle(pr),
             ws.partial,
             float(pr.tol),
