@@ -12,6 +12,7 @@ sides) a sample whose departure point lies beyond a side takes the value ``inflo
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 from steamlab.kernels.cubic import sample_monotone_cubic
 from steamlab.kernels.interp import (
@@ -82,6 +83,7 @@ def departure_clamped(fu, fv, fw, x, y, z, s, rk2, lattice, k, j, i):
 @jit(inline="always")  # called from a prange body: as a separate function it runs 2x slower
 def _advect_rows_clamped(fq, ox, oy, oz, fu, fv, fw, s, lx, ly, lz, rk2, out, k, lattice):
     nj, ni = out.shape[1], out.shape[2]
+    k = np.int64(k)  # signed in the parallel loop's body too: lattice_velocity then compiles once, not twice
     for j in range(nj):
         for i in range(ni):
             xr, yr, zr = departure_clamped(fu, fv, fw, i + ox, j + oy, k + oz, s, rk2, lattice, k, j, i)
