@@ -32,7 +32,7 @@ With R = P^T / 2, adjoint smoothers and a symmetric coarse solve the V-cycle is 
 positive definite operator, a valid CG preconditioner (the tests check <M^-1 a, c> =
 <a, M^-1 c> and <M^-1 a, a> > 0 with solids).  Where closed regions exist, the
 preconditioned residual is projected onto zero mean over each of them.  On the teacup at
-64^3 it takes 7 to 8 CG iterations a step where ``masked_mic0`` takes 43 (docs/performance.md#solids).
+64^3 it takes 6 CG iterations a step where ``masked_mic0`` takes 43 (docs/performance.md#solids).
 """
 
 from __future__ import annotations
