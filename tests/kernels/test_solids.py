@@ -459,7 +459,7 @@ def test_masked_vcycle_without_solids_is_mgpcgs(shape, sides, top):
 
 def test_masked_mgpcg_takes_a_fraction_of_masked_mic0s_iterations():
     """On the cup at 32 x 32 x 32 (five levels), from p = 0 to 1e-8: the multigrid's iterations
-    stay small where modified IC(0)'s grow with the grid (measured: 13 against 66)."""
+    stay small where modified IC(0)'s grow with the grid (measured on 2026-12-22: 10 against 49)."""
     g = MacGrid(32, 32, 32, h=1.0)
     k, j, i = np.indices(g.shape)
     r2 = (i + 0.5 - 16.0) ** 2 + (j + 0.5 - 16.0) ** 2
