@@ -152,14 +152,15 @@ SWEEP_RUNS = 4  # runs of slabs per sweep (a constant: numba cannot cache a kern
 
 
 @jit(parallel=True)
-def _sweep_par(x, b, d, inv_d, omega, bx, by, bt, first, reverse):
-    """Both colours of one sweep (``first``, then the other) in one pass over memory: each of
-    ``SWEEP_RUNS`` runs of slabs relaxes ``first`` on slab m and the second colour on slab m - 1,
-    whose neighbours of the first colour are then done; the two end slabs of each run, whose
-    neighbours are another run's, take the second colour afterwards.  Slabs of one colour are
-    independent, so this is bit for bit the two-pass sweep, for any thread count, with half its
-    memory traffic."""
+def _sweep_par(x, b, d, inv_d, omega, bx, by, bt, reverse):
+    """Both colours of one sweep (red then black, or black then red when ``reverse``) in one pass
+    over memory: each of ``SWEEP_RUNS`` runs of slabs relaxes the first colour on slab m and the
+    second on slab m - 1, whose neighbours of the first colour are then done; the two end slabs of
+    each run, whose neighbours are another run's, take the second colour afterwards.  Slabs of one
+    colour are independent, so this is bit for bit the two-pass sweep, for any thread count, with
+    half its memory traffic."""
     nz = x.shape[0]
+    first = 1 if reverse else 0
     second = 1 - first
     runs = min(SWEEP_RUNS, nz)
     for t in prange(runs):
@@ -181,22 +182,23 @@ def _sweep_par(x, b, d, inv_d, omega, bx, by, bt, first, reverse):
 
 @jit
 def sweep_forward(x, b, d, inv_d, omega, bx, by, bt):
-    """One red-black sweep: red (colour 0) then black."""
+    """One red-black sweep: red (colour 0) then black.  The colour is a run-time value: numba
+    compiles a callee once for each literal argument it is called with."""
     if x.size <= SERIAL_CELLS:
-        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 0, False)
-        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1, False)
+        for colour in range(2):
+            colour_pass(x, b, d, inv_d, omega, bx, by, bt, colour, False)
     else:
-        _sweep_par(x, b, d, inv_d, omega, bx, by, bt, 0, False)
+        _sweep_par(x, b, d, inv_d, omega, bx, by, bt, False)
 
 
 @jit
 def sweep_backward(x, b, d, inv_d, omega, bx, by, bt):
     """The adjoint of :func:`sweep_forward`: black then red, each in reverse order."""
     if x.size <= SERIAL_CELLS:
-        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1, True)
-        colour_pass(x, b, d, inv_d, omega, bx, by, bt, 0, True)
+        for c in range(2):
+            colour_pass(x, b, d, inv_d, omega, bx, by, bt, 1 - c, True)
     else:
-        _sweep_par(x, b, d, inv_d, omega, bx, by, bt, 1, True)
+        _sweep_par(x, b, d, inv_d, omega, bx, by, bt, True)
 
 
 @jit
