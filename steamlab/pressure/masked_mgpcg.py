@@ -23,7 +23,8 @@ that see the solids:
   after it the same in the adjoint order (band sweeps first, black then red, each colour in
   reverse order).  Within a colour the k-slabs are independent (z is never periodic), so the
   sweep runs in parallel and is bit-identical for any thread count.  The interior of a plain
-  row takes its weights once and runs 1.25x faster, to the same bits.
+  row takes its weights once, to the same bits (docs/performance.md#solids: the residual and the
+  product 1.2-1.8x faster, the sweep 1.0-1.4x).
 - **Coarsest level**: a dense pseudo-inverse of its matrix when it has at most
   ``DENSE_MAX`` cells (a closed box or a sealed region makes it singular), otherwise
   ``coarse_sweeps`` symmetric sweep pairs from zero.
@@ -97,8 +98,8 @@ def _colour_slab(x, b, inv_d, fu, fv, fw, plain, k, bx, by, colour, reverse, ban
     odd periodic side (rows 0 and ny - 1, cells 0 and nx - 1), so ``reverse`` takes the last row
     first and the last cell of each row before the first: the adjoint order.  (Rows walked
     backwards were 2x slower.)  A plain row (:func:`steamlab.pressure.masked.plain_rows`) relaxes
-    its interior cells with the row's weights, as the box's sweep does (1.25x faster, the same
-    bits); ``band`` relaxes only the rows that are not plain."""
+    its interior cells with the row's weights, as the box's sweep does (the same bits); ``band``
+    relaxes only the rows that are not plain."""
     ny, nx = x.shape[1], x.shape[2]
     k = np.int64(k)  # a prange index may be unsigned, and unsigned - signed is float in numba
     for jj in range(ny):
