@@ -342,23 +342,20 @@ class MaskedMgWorkspace(MaskedWorkspace):
         self.wvs = np.zeros(int(self.offv[-1]), np.float32)
         self.wws = np.zeros(int(self.offw[-1]), np.float32)
         wu, wv, ww = (m.astype(np.float32) for m in (self.sol.fu, self.sol.fv, self.sol.fw))
-        for lv, (nz, ny, nx) in enumerate(shapes):
+        for lv in range(self.nlev):
             if lv:
                 wu, wv, ww = coarse_faces(wu, wv, ww)
-            self._faces(self.wus, self.offu, lv, (nz, ny, nx + 1))[...] = wu
-            self._faces(self.wvs, self.offv, lv, (nz, ny + 1, nx))[...] = wv
-            self._faces(self.wws, self.offw, lv, (nz + 1, ny, nx))[...] = ww
+            for view, weights in zip(self.level_faces(lv), (wu, wv, ww)):
+                view[...] = weights
             open_sum = wu[:, :, :-1] + wu[:, :, 1:] + wv[:, :-1] + wv[:, 1:] + ww[:-1] + ww[1:]
             live = self._view(self.lives, lv)
             live[...] = open_sum > 0
             diagonal(wu, wv, ww, (live == 0).view(np.uint8), bx, by, self._view(self.ds, lv))
         self.ids[...] = 1.0 / self.ds
         self.plains = np.zeros(int(self.offr[-1]), np.uint8)
-        for lv, (nz, ny, nx) in enumerate(shapes):
+        for lv in range(self.nlev):
             self.plains[self.offr[lv] : self.offr[lv + 1]] = plain_rows(
-                self._faces(self.wus, self.offu, lv, (nz, ny, nx + 1)),
-                self._faces(self.wvs, self.offv, lv, (nz, ny + 1, nx)),
-                self._faces(self.wws, self.offw, lv, (nz + 1, ny, nx)),
+                *self.level_faces(lv),
                 self._view(self.ds, lv),
             ).ravel()
         n0 = sizes[0]
@@ -371,11 +368,8 @@ class MaskedMgWorkspace(MaskedWorkspace):
             lv = self.nlev - 1
             n = sizes[-1]
             a = np.zeros((n, n))
-            nz, ny, nx = shapes[-1]
             dense_operator(
-                self._faces(self.wus, self.offu, lv, (nz, ny, nx + 1)),
-                self._faces(self.wvs, self.offv, lv, (nz, ny + 1, nx)),
-                self._faces(self.wws, self.offw, lv, (nz + 1, ny, nx)),
+                *self.level_faces(lv),
                 self._view(self.ds, lv),
                 bx,
                 by,
@@ -394,9 +388,14 @@ class MaskedMgWorkspace(MaskedWorkspace):
     def _view(self, buf, lv):
         return buf[self.offs[lv] : self.offs[lv + 1]].reshape(self.shapes[lv])
 
-    @staticmethod
-    def _faces(buf, offs, lv, shape):
-        return buf[offs[lv] : offs[lv + 1]].reshape(shape)
+    def level_faces(self, lv) -> tuple:
+        """Level ``lv``'s views of the x, y and z face weights."""
+        nz, ny, nx = self.shapes[lv]
+        return (
+            self.wus[self.offu[lv] : self.offu[lv + 1]].reshape((nz, ny, nx + 1)),
+            self.wvs[self.offv[lv] : self.offv[lv + 1]].reshape((nz, ny + 1, nx)),
+            self.wws[self.offw[lv] : self.offw[lv + 1]].reshape((nz + 1, ny, nx)),
+        )
 
     def cycle(self, params) -> tuple:
         """The preconditioner's data for :func:`precondition`: (the level buffers, the cycle's
@@ -486,13 +485,10 @@ class MaskedMgpcg(MaskedProjection):
 
     def solve(self, ws: MaskedMgWorkspace, x, bb: float) -> tuple[int, float]:
         pr = self.params
-        nz, ny, nx = ws.shapes[0]
         # CG's matrix is level 0's: its float32 weights and diagonal are the open faces' exactly,
         # and the residual kernel compiled for the V-cycle serves both (one compile, not two)
         op = (
-            ws._faces(ws.wus, ws.offu, 0, (nz, ny, nx + 1)),
-            ws._faces(ws.wvs, ws.offv, 0, (nz, ny + 1, nx)),
-            ws._faces(ws.wws, ws.offw, 0, (nz + 1, ny, nx)),
+            *ws.level_faces(0),
             ws._view(ws.ds, 0),
             ws.plain,
             ws.bx,
