@@ -295,7 +295,11 @@ def subtract_gradient_bc(u, v, w, p, scale, bx, by, bt):
 
 @jit(inline="always")
 def laplacian_row_bc(x, out, k, j, bx, by, bt):
-    """``out[k, j, :] = (A x)[k, j, :]`` for the operator A of this module's docstring."""
+    """``out[k, j, :] = (A x)[k, j, :]`` for the operator A of this module's docstring.
+
+    One pass over the row: the x part first, then the neighbours in -y, +y, -z, +z, each taken
+    with weight 1, or 0 where it is absent (a wall or an open side: the cell itself stands in,
+    and t - 0 x = t), so every row, interior or not, adds in the same order."""
     nz, ny, nx = x.shape
     dyz = 0.0
     jm = j - 1
@@ -315,35 +319,32 @@ def laplacian_row_bc(x, out, k, j, bx, by, bt):
     if k == nz - 1 and bt == 2:
         dyz += 1.0
     dyz += (jm >= 0) + (jp >= 0) + (k > 0) + (k < nz - 1)
+    cjm = 1.0 if jm >= 0 else 0.0
+    cjp = 1.0 if jp >= 0 else 0.0
+    ckm = 1.0 if k > 0 else 0.0
+    ckp = 1.0 if k < nz - 1 else 0.0
+    if jm < 0:
+        jm = j
+    if jp < 0:
+        jp = j
+    km = max(k - 1, 0)
+    kp = min(k + 1, nz - 1)
     end = 1.0 if bx != 0 else 0.0  # the far-side cell (periodic) or the ghost (open) beyond an end
     if nx == 1:
-        out[k, j, 0] = (dyz + 2.0 * end) * x[k, j, 0] - (2.0 * x[k, j, 0] if bx == 1 else 0.0)
-    else:
-        wl = x[k, j, nx - 1] if bx == 1 else 0.0
-        wr = x[k, j, 0] if bx == 1 else 0.0
-        out[k, j, 0] = (dyz + 1.0 + end) * x[k, j, 0] - x[k, j, 1] - wl
-        d = dyz + 2.0
-        for i in range(1, nx - 1):
-            out[k, j, i] = d * x[k, j, i] - x[k, j, i - 1] - x[k, j, i + 1]
-        out[k, j, nx - 1] = (dyz + 1.0 + end) * x[k, j, nx - 1] - x[k, j, nx - 2] - wr
-    if j > 0:
-        for i in range(nx):
-            out[k, j, i] -= x[k, j - 1, i]
-    elif jm >= 0:
-        for i in range(nx):
-            out[k, j, i] -= x[k, jm, i]
-    if j < ny - 1:
-        for i in range(nx):
-            out[k, j, i] -= x[k, j + 1, i]
-    elif jp >= 0:
-        for i in range(nx):
-            out[k, j, i] -= x[k, jp, i]
-    if k > 0:
-        for i in range(nx):
-            out[k, j, i] -= x[k - 1, j, i]
-    if k < nz - 1:
-        for i in range(nx):
-            out[k, j, i] -= x[k + 1, j, i]
+        t = (dyz + 2.0 * end) * x[k, j, 0] - (2.0 * x[k, j, 0] if bx == 1 else 0.0)
+        out[k, j, 0] = t - cjm * x[k, jm, 0] - cjp * x[k, jp, 0] - ckm * x[km, j, 0] - ckp * x[kp, j, 0]
+        return
+    wl = x[k, j, nx - 1] if bx == 1 else 0.0
+    wr = x[k, j, 0] if bx == 1 else 0.0
+    t = (dyz + 1.0 + end) * x[k, j, 0] - x[k, j, 1] - wl
+    out[k, j, 0] = t - cjm * x[k, jm, 0] - cjp * x[k, jp, 0] - ckm * x[km, j, 0] - ckp * x[kp, j, 0]
+    d = dyz + 2.0
+    for i in range(1, nx - 1):
+        t = d * x[k, j, i] - x[k, j, i - 1] - x[k, j, i + 1]
+        out[k, j, i] = t - cjm * x[k, jm, i] - cjp * x[k, jp, i] - ckm * x[km, j, i] - ckp * x[kp, j, i]
+    i = nx - 1
+    t = (dyz + 1.0 + end) * x[k, j, i] - x[k, j, i - 1] - wr
+    out[k, j, i] = t - cjm * x[k, jm, i] - cjp * x[k, jp, i] - ckm * x[km, j, i] - ckp * x[kp, j, i]
 
 
 @jit(parallel=True)
