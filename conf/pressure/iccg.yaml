@@ -6,3 +6,4 @@ name: iccg
 tol: 1.0e-6
 max_iter: 1000
 warm_start: true
+extrapolate: true   # the warm start 2 p^n - p^(n-1), from the last two steps' pressures

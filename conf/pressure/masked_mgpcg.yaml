@@ -6,6 +6,7 @@ name: masked_mgpcg
 tol: 1.0e-6
 max_iter: 500
 warm_start: true
+extrapolate: true   # the warm start 2 p^n - p^(n-1), from the last two steps' pressures
 smoothing: 2
 boundary_sweeps: 1   # extra sweeps of only the rows beside solids, before and after each coarse correction
 coarse_sweeps: 20

@@ -2,8 +2,10 @@
 
 Fields (grid units; the thesis is dimensionless): ``T`` temperature, ``qv`` vapour
 density, ``steam`` condensed-water density deposited from the droplets, ``p``
-pressure, ``u, v, w`` face velocities.  Each advected field has a second buffer
-(``*_b``) so that a stage writes ``out`` while reading the input, then swaps.
+pressure, ``u, v, w`` face velocities; ``p_prev`` the pressure of the step before, held only
+for an iterative solver's extrapolated warm start (``pressure.extrapolate``).  Each advected
+field has a second buffer (``*_b``) so that a stage writes ``out`` while reading the input,
+then swaps.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ class State:
         self.qv, self.qv_b = z("c", dtype), z("c", dtype)
         self.steam = z("c", dtype)
         self.p = z("c", dtype)
+        self.p_prev = None  # the previous step's pressure, when the solver extrapolates its warm start
         self.u, self.u_b = z("u", dtype), z("u", dtype)
         self.v, self.v_b = z("v", dtype), z("v", dtype)
         self.w, self.w_b = z("w", dtype), z("w", dtype)

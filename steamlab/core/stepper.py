@@ -26,6 +26,7 @@ from steamlab.core.state import State
 from steamlab.diffusion.bc import Boundary
 from steamlab.kernels import reductions as dg
 from steamlab.kernels.jit import jit
+from steamlab.kernels.mac import extrapolate_in_time
 from steamlab.physics.emitter import Emitter
 from steamlab.physics.forces import Breeze, Buoyancy, ExternalForce, VorticityConfinement
 from steamlab.physics.initial import InitialState
@@ -117,6 +118,12 @@ class Stepper:
             self.forces, self.nu = [], 0.0
             self.advection = HeldAdvection(advection, *self.initial.velocity)
             self.pressure = HeldVelocity()
+        # an iterative solver's warm start: the pressure extrapolated from the last two steps
+        # (pressure.extrapolate, docs/numerics.md#warm-start), whose older one the state then holds
+        pp = getattr(self.pressure, "params", None)
+        self.extrapolate = bool(getattr(pp, "warm_start", False) and getattr(pp, "extrapolate", False))
+        if self.extrapolate and state.p_prev is None:
+            state.p_prev = grid.zeros("c", state.dtype)
         if solids is not None and self.nu > 0.0:
             raise ValueError(
                 f"scene.nu={self.nu:g} with scene.solids is not supported: viscosity has no no-slip "
@@ -200,6 +207,8 @@ class Stepper:
             self.initial.apply(s)
         if self.emitter is not None:
             self.emitter.apply(s, 0.0)
+        if s.p_prev is not None:
+            s.p_prev[...] = s.p  # no history yet: the first warm start is p itself
         return dg.field_sum(s.qv) * self.grid.cell_volume + s.droplets.total_mass()
 
     def step(self, dt: float) -> StepReport:
@@ -266,6 +275,8 @@ class Stepper:
 
     def _projection(self, dt: float, rep: StepReport) -> None:
         s, g = self.state, self.grid
+        if self.extrapolate:
+            extrapolate_in_time(s.p, s.p_prev)
         rep.pressure = self.pressure.project(g, s.u, s.v, s.w, dt, self.scene.rho, s.p, **self.projection_kw)
         if self.solids is not None:
             so = self.solids

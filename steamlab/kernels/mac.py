@@ -211,6 +211,37 @@ def copy_into(src, dst):
         _copy_par(src, dst)
 
 
+@jit(inline="always")
+def _extrapolate_slab(p, p_prev, k):
+    for j in range(p.shape[1]):
+        for i in range(p.shape[2]):
+            a = p[k, j, i]
+            p[k, j, i] = 2.0 * a - p_prev[k, j, i]
+            p_prev[k, j, i] = a
+
+
+@jit(parallel=True)
+def _extrapolate_par(p, p_prev):
+    for k in prange(p.shape[0]):
+        _extrapolate_slab(p, p_prev, k)
+
+
+@jit
+def _extrapolate_ser(p, p_prev):
+    for k in range(p.shape[0]):
+        _extrapolate_slab(p, p_prev, k)
+
+
+@jit
+def extrapolate_in_time(p, p_prev):
+    """``p, p_prev = 2 p - p_prev, p``: the pressure of the next step extrapolated linearly from the
+    last two, the warm start of an iterative solve (``p_prev = p`` gives ``p`` back exactly)."""
+    if p.size <= SERIAL_CELLS:
+        _extrapolate_ser(p, p_prev)
+    else:
+        _extrapolate_par(p, p_prev)
+
+
 @jit(parallel=True)
 def cg_direction(s, z, beta):
     """CG search direction ``s = z + beta s``."""

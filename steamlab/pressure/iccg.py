@@ -324,12 +324,14 @@ def solve_poisson(
 @dataclass
 class IccgParams:
     """``tol``: relative residual ||b - A p|| / ||b|| to reach; ``max_iter``: CG iteration cap;
-    ``warm_start``: start from the previous pressure instead of 0."""
+    ``warm_start``: start from the previous pressure instead of 0; ``extrapolate``: from
+    2 p^n - p^(n-1) instead (docs/numerics.md#warm-start)."""
 
     name: str = "iccg"
     tol: float = 1e-6
     max_iter: int = 1000
     warm_start: bool = True
+    extrapolate: bool = True
 
 
 @register("pressure", "iccg", IccgParams)

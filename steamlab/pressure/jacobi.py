@@ -229,13 +229,15 @@ def jacobi_solve(b, bb, x, y, omega, bx, by, bt, partial, tol, max_iter, check_e
 @dataclass
 class JacobiParams:
     """``tol``: relative residual ||b - A p|| / ||b|| to reach; ``max_iter``: sweep cap;
-    ``warm_start``: start from the previous pressure; ``omega``: weight in (0, 1];
+    ``warm_start``: start from the previous pressure (``extrapolate``: from 2 p^n - p^(n-1),
+    docs/numerics.md#warm-start); ``omega``: weight in (0, 1];
     ``check_every``: sweeps between residual checks."""
 
     name: str = "jacobi"
     tol: float = 1e-6
     max_iter: int = 10000
     warm_start: bool = True
+    extrapolate: bool = True
     omega: float = 0.95
     check_every: int = 10
 

@@ -131,12 +131,14 @@ class Mic0Workspace(MaskedWorkspace):
 @dataclass
 class MaskedMic0Params:
     """``tol``: relative residual ||b - A p|| / ||b||; ``max_iter``: CG iteration cap;
-    ``warm_start``: start from the previous pressure."""
+    ``warm_start``: start from the previous pressure; ``extrapolate``: from 2 p^n - p^(n-1)
+    instead (docs/numerics.md#warm-start)."""
 
     name: str = "masked_mic0"
     tol: float = 1e-6
     max_iter: int = 2000
     warm_start: bool = True
+    extrapolate: bool = True
     tau: float = 0.97  # modified IC(0) (Bridson 2008): about half the iterations of plain IC(0), tau = 0
 
 

@@ -415,7 +415,8 @@ class MgpcgWorkspace(Workspace):
 @dataclass
 class MgpcgParams:
     """``tol``: relative residual ||b - A p|| / ||b|| to reach; ``max_iter``: CG iteration cap;
-    ``warm_start``: start from the previous pressure; ``smoothing``: red-black Gauss-Seidel
+    ``warm_start``: start from the previous pressure (``extrapolate``: from 2 p^n - p^(n-1),
+    docs/numerics.md#warm-start); ``smoothing``: red-black Gauss-Seidel
     sweeps before and after each coarse correction; ``coarse_sweeps``: symmetric sweep pairs
     on a coarsest level too large for the dense solve."""
 
@@ -423,6 +424,7 @@ class MgpcgParams:
     tol: float = 1e-6
     max_iter: int = 200
     warm_start: bool = True
+    extrapolate: bool = True
     smoothing: int = 2
     coarse_sweeps: int = 20
 

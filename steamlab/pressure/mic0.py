@@ -24,12 +24,14 @@ from steamlab.pressure.iccg import IccgSolver
 
 @dataclass
 class Mic0Params:
-    """``tol``: relative residual; ``max_iter``: CG cap; ``tau``: MIC blend (0: IC(0), 1: full MIC)."""
+    """``tol``: relative residual; ``max_iter``: CG cap; ``tau``: MIC blend (0: IC(0), 1: full MIC);
+    ``warm_start``, ``extrapolate``: as for ``mgpcg``."""
 
     name: str = "mic0"
     tol: float = 1e-6
     max_iter: int = 1000
     warm_start: bool = True
+    extrapolate: bool = True
     tau: float = 0.97
 
 

@@ -276,13 +276,15 @@ def optimal_omega(grid: MacGrid, d_max: float = 6.0) -> float:
 @dataclass
 class SorParams:
     """``tol``: relative residual ||b - A p|| / ||b|| to reach; ``max_iter``: sweep cap;
-    ``warm_start``: start from the previous pressure; ``omega``: relaxation in (0, 2), or null
+    ``warm_start``: start from the previous pressure (``extrapolate``: from 2 p^n - p^(n-1),
+    docs/numerics.md#warm-start); ``omega``: relaxation in (0, 2), or null
     for the grid's optimum; ``check_every``: sweeps between residual checks."""
 
     name: str = "sor"
     tol: float = 1e-6
     max_iter: int = 2000
     warm_start: bool = True
+    extrapolate: bool = True
     omega: Optional[float] = None
     check_every: int = 10
 

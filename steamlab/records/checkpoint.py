@@ -1,10 +1,12 @@
 """Checkpoints: everything a run needs to continue bit for bit, in one ``.npz`` per step.
 
-A checkpoint holds the state's fields (T, qv, steam, p, u, v, w, exact bits), the live
+A checkpoint holds the state's fields (T, qv, steam, p, u, v, w, exact bits; and p_prev,
+the pressure of the step before, when the solver extrapolates its warm start), the live
 droplets, the step and the model time, and the run loop's water-budget accumulators.
 Nothing else carries over between steps: the random numbers are a function of (seed,
 step, cell), the emitter's noise a function of time, and every plugin's work array is
-written before it is read in a step (the pressure solvers' warm start is ``p``).  The
+written before it is read in a step (the pressure solvers' warm start is ``p``, or made from
+``p`` and ``p_prev``).  The
 file is written to a temporary name and renamed, so a run killed while writing leaves
 the previous checkpoint intact.  ``checkpoints/step_NNNNNNNN.npz`` in the run directory.
 """
@@ -32,6 +34,8 @@ def save_checkpoint(run_dir: Path, state, loop: dict, config_yaml: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     d = state.droplets
     arrays = {f"field_{k}": getattr(state, k) for k in FIELDS}
+    if state.p_prev is not None:
+        arrays["field_p_prev"] = state.p_prev
     arrays |= {f"droplet_{k}": getattr(d, k)[: d.n] for k in DROPLETS}
     arrays |= {f"loop_{k}": np.float64(v) for k, v in loop.items()}
     meta = {"format": FORMAT, "step": state.step, "time": state.time, "n_droplets": d.n}
@@ -63,7 +67,7 @@ def find_checkpoint(path) -> Path:
 
 
 def load_checkpoint(path) -> dict:
-    """Read a checkpoint into a dict (fields, droplets, loop, step, time, config); raises
+    """Read a checkpoint into a dict (fields, p_prev or None, droplets, loop, step, time, config); raises
     ValueError if the file is not a steamlab checkpoint."""
     p = find_checkpoint(path)
     try:
@@ -81,6 +85,7 @@ def load_checkpoint(path) -> dict:
         "n_droplets": int(data["meta_n_droplets"]),
         "config": str(data["meta_config"]),
         "fields": {k: data[f"field_{k}"] for k in FIELDS},
+        "p_prev": data.get("field_p_prev"),
         "droplets": {k: data[f"droplet_{k}"] for k in DROPLETS},
         "loop": {k[5:]: float(v) for k, v in data.items() if k.startswith("loop_")},
     }
@@ -105,6 +110,9 @@ def restore(state, ck: dict) -> None:
         )
     for k in FIELDS:
         getattr(state, k)[...] = ck["fields"][k]
+    if state.p_prev is not None:  # a checkpoint without it (another solver, an older file): no history
+        prev = ck.get("p_prev")
+        state.p_prev[...] = prev if prev is not None and prev.shape == state.p.shape else state.p
     for k in DROPLETS:
         getattr(d, k)[:n] = ck["droplets"][k]
     d.n = n
