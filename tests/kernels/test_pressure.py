@@ -347,6 +347,7 @@ def test_params_validation_and_registration():
         "tol": 1e-6,
         "max_iter": 1000,
         "warm_start": True,
+        "extrapolate": True,
     }
     with pytest.raises(ValueError, match="pressure.tol"):
         solver(tol=0.0)
