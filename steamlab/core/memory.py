@@ -74,8 +74,9 @@ def estimate_bytes(cfg) -> dict[str, int]:
     terms = sc.terms
     out: dict[str, int] = {}
     out["fields"] = (6 * cells + 2 * faces) * s  # T, qv and their buffers, steam, p; u, v, w and theirs
-    pr = cfg.pressure
-    if pr.get("warm_start", False) and pr.get("extrapolate", False) and not sc.get("kinematic", False):
+    from steamlab.pressure import extrapolates
+
+    if extrapolates(cfg.pressure) and not sc.get("kinematic", False):  # a kinematic scene has no solve
         out["fields"] += cells * s  # p_prev, for the extrapolated warm start
     capacity = int(sc.max_particles) if terms.particles else 0
     # x, y, z, vx, vy, vz, m in run precision; the sort order and cell (int64) and the fate (uint8)

@@ -32,6 +32,7 @@ from steamlab.physics.forces import Breeze, Buoyancy, ExternalForce, VorticityCo
 from steamlab.physics.initial import InitialState
 from steamlab.physics.kinematic import HeldAdvection, HeldVelocity
 from steamlab.physics.solids import max_closed_face_speed
+from steamlab.pressure import extrapolates
 
 # the stages of a step, in order (docs/model.md#step-order); timings, plots and the bench read this
 STAGES = ("deposit", "phase_change", "velocity", "scalars", "drag", "motion")
@@ -120,8 +121,7 @@ class Stepper:
             self.pressure = HeldVelocity()
         # an iterative solver's warm start: the pressure extrapolated from the last two steps
         # (pressure.extrapolate, docs/numerics.md#warm-start), whose older one the state then holds
-        pp = getattr(self.pressure, "params", None)
-        self.extrapolate = bool(getattr(pp, "warm_start", False) and getattr(pp, "extrapolate", False))
+        self.extrapolate = extrapolates(getattr(self.pressure, "params", None))
         if self.extrapolate and state.p_prev is None:
             state.p_prev = grid.zeros("c", state.dtype)
         if solids is not None and self.nu > 0.0:

@@ -48,6 +48,13 @@ def check_int(value, what: str, low: int = 1) -> None:
         raise ValueError(f"pressure.{what} must be an integer >= {low}, got {value!r}")
 
 
+def extrapolates(params) -> bool:
+    """Whether a solver with these parameters (a dataclass or a config node, or None) warm-starts
+    from the extrapolated pressure 2 p^n - p^(n-1), for which the state keeps p^(n-1)
+    (docs/numerics.md#warm-start); ``fft`` has neither key."""
+    return bool(getattr(params, "warm_start", False) and getattr(params, "extrapolate", False))
+
+
 def check_common(params) -> None:
     """tol and max_iter (:func:`check_solver_params`) and warm_start."""
     check_solver_params(params.tol, params.max_iter)
