@@ -103,11 +103,14 @@ def _build_and_run(cfg, out_dir, multirun, choices, overrides, helper) -> dict |
 
 
 @hydra.main(version_base="1.3", config_path="pkg://steamlab.conf", config_name="config")
-def _hydra_main(cfg: DictConfig) -> None:
-    _task(cfg)
+def _hydra_main(cfg: DictConfig) -> float | None:
+    """The run; returns its loss when an objective scores it (``+objective=NAME``), which Hydra's
+    sweepers read (None for a run without one, or one that failed)."""
+    result = _task(cfg)
+    return None if result is None else result.get("loss")
 
 
-GROUPS = ("advection", "diffusion", "pressure", "noise", "drag", "render", "scene")
+GROUPS = ("advection", "diffusion", "pressure", "noise", "drag", "render", "scene", "objective")
 
 
 def _group_choices(group: str) -> list[str]:

@@ -29,6 +29,7 @@ class Run:
     stepper: Stepper
     render: object
     checkpoint: dict | None = None  # the loaded run.resume checkpoint, checked against this run
+    objective: object | None = None  # +objective=NAME: scores the run when it completes
 
 
 def build_run(cfg: DictConfig) -> Run:
@@ -90,11 +91,17 @@ def _build(cfg: DictConfig) -> Run:
         solids=geometry,
     )
     stepper.check(dt)
+    objective = None
+    if cfg.get("objective") is not None:
+        objective = build(
+            "objective", cfg.objective, steps=int(cfg.run.steps), dt=dt, fields_every=int(cfg.output.fields_every)
+        )
+        objective.check()
     ck = None
     if cfg.run.get("resume"):
         ck = load_resume(cfg)
         restore(state, ck)  # refuses a mismatched grid, precision or droplet capacity now
-    return Run(cfg, grid, state, stepper, render, ck)
+    return Run(cfg, grid, state, stepper, render, ck, objective)
 
 
 def check_boundaries(kind: str, name: str, plugin, grid: MacGrid) -> None:

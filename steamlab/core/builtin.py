@@ -27,6 +27,8 @@ MODULES = (
     "steamlab.drag.explicit",
     "steamlab.render.none",
     "steamlab.render.raycast",
+    "steamlab.objective.reference",
+    "steamlab.objective.targets",
 )
 
 for _m in MODULES:

@@ -132,6 +132,8 @@ class Simulation:
             self.outputs.append(outputs.Checkpoints(out_dir, checkpoint_every, self.cfg_yaml))
         if cfg.run.progress and self.last > 0:
             self.outputs.append(Progress(self.last, self.first - 1, cfg.scene.name))
+        if run.objective is not None:  # after fields.nc and diagnostics.nc close, before result.json
+            self.outputs.append(outputs.Score(run.objective, out_dir))
         self.outputs.append(outputs.ResultFile(out_dir))
         self.outputs.append(outputs.DiagnosticsPlot(out_dir, cfg.scene.name))
 

@@ -140,6 +140,19 @@ class DragLaw(Protocol):
 
 
 @runtime_checkable
+class Objective(Protocol):
+    """Kind ``objective`` (steamlab/objective/__init__.py): built with the run, it scores it when it completes."""
+
+    params: Any
+
+    def check(self) -> None:
+        """Raise ValueError, naming the key, if this run cannot be scored (before any step)."""
+
+    def score(self, run_dir) -> dict:
+        """``{"loss": float, "terms": {...}, ...}`` of the finished run in ``run_dir`` (lower is better)."""
+
+
+@runtime_checkable
 class Renderer(Protocol):
     """Kind ``render`` (steamlab/render/__init__.py): ``enabled`` False means the run writes no
     frames (render=none)."""

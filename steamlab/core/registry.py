@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any, Callable
 
-KINDS = ("advection", "diffusion", "pressure", "noise", "drag", "render")
+KINDS = ("advection", "diffusion", "pressure", "noise", "drag", "render", "objective")
 ENTRY_POINT_GROUP = "steamlab.plugins"
 CONF_ENTRY_POINT_GROUP = "steamlab.conf"
 

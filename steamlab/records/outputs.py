@@ -142,6 +142,20 @@ class Checkpoints(Output):
         write_result(self.out_dir, sim.result)
 
 
+class Score(Output):
+    """The objective's score of a completed run (``+objective=NAME``), into the result as
+    ``objective`` (loss, terms, measures) and ``loss``, from the files the run has just closed."""
+
+    def __init__(self, objective, out_dir: Path):
+        self.objective, self.out_dir = objective, out_dir
+
+    def finish(self, sim, ok: bool) -> None:
+        if ok:
+            score = self.objective.score(self.out_dir)
+            sim.result["objective"] = {"name": self.objective.params.name, **score}
+            sim.result["loss"] = score["loss"]
+
+
 class ResultFile(Output):
     """``result.json``: "running" from the start (a run killed later leaves this, not nothing), then
     the status, the final diagnostics and the timings."""

@@ -30,11 +30,15 @@ def default_cfg(kind, name):
     }
 
 
+# kinds a run has only when asked for (not in the defaults list): chosen with +kind=name
+OPTIONAL_KINDS = ("objective",)
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_plugin_has_a_config_file_with_its_schema(kind, compose):
     assert names(kind), kind
     for name in names(kind):
-        cfg = compose([f"{kind}={name}"])
+        cfg = compose([f"{'+' if kind in OPTIONAL_KINDS else ''}{kind}={name}"])
         assert cfg[kind].name == name
         # the schema types the file: all of the dataclass's fields are present
         assert set(cfg[kind].keys()) == {f.name for f in dataclasses.fields(info(kind, name).params)}
@@ -156,6 +160,7 @@ def test_every_plugin_has_its_kinds_interface_and_capabilities(kind):
         "noise": protocols.Noise,
         "drag": protocols.DragLaw,
         "render": protocols.Renderer,
+        "objective": protocols.Objective,
     }[kind]
     for name in names(kind):
         plugin = build(kind, default_cfg(kind, name), grid=GRID, dt=0.1)
