@@ -246,6 +246,7 @@ class Config:
     seed: int = 0
     study: Optional[str] = None  # set by a study's experiment file; steamlab-collect writes its report
     case: CaseConfig = field(default_factory=CaseConfig)  # set by conf/case/NAME.yaml
+    objective: Any = None  # +objective=NAME: the run's loss against a target (steamlab/objective)
 
 
 def store() -> None:
