@@ -259,6 +259,12 @@ def store() -> None:
     cs.store(name="config_schema", node=Config)
     cs.store(group="schema/scene", name="scene", node=SceneConfig)
     store_schemas()
+    try:  # hydra/sweeper=optuna: Hydra's plugin scan misses it in editable installs
+        from hydra_plugins.steamlab_optuna_sweeper import register as register_sweeper
+    except ImportError:
+        pass
+    else:
+        register_sweeper()
     try:  # the studies' search path: Hydra's plugin scan misses it in editable installs
         from hydra_plugins.steamlab_searchpath.steamlab_searchpath import register
     except ImportError:
