@@ -8,10 +8,10 @@ override                                   Optuna distribution
 ``int(interval(a,b))``                     int in [a, b], both ends included
 ``tag(log, int(interval(a,b)))``           int, log-uniform in [a, b] (a >= 1)
 ``range(a,b[,s])``                         int (float if any of a, b, s is a float) on the grid
-                                           Hydra's range enumerates: a, a+s, ... while < b (> b
-                                           for s < 0), so b itself is excluded; the distribution
-                                           runs from the smallest to the largest of those values
-                                           with step abs(s)
+                                           of Hydra's range: a, a+s, ... while < b (> b for
+                                           s < 0), so b itself is excluded; reckoned in decimal
+                                           from the numbers as written; the distribution runs
+                                           from the smallest to the largest with step abs(s)
 ``choice(a,b,...)``, ``a,b,...``           categorical over the elements (lists and dicts as the
                                            text of their override)
 =========================================  ======================================================
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from decimal import Decimal
 from typing import Any
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -35,12 +36,15 @@ from hydra.core.override_parser.types import (
     Transformer,
     ValueType,
 )
-from hydra.errors import HydraException
+from hydra.errors import CompactHydraException, HydraException
 from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
 
 
-class SweeperConfigError(ValueError):
-    """A sweeper setting or search space refused before any trial runs; names key, value and what is allowed."""
+class SweeperConfigError(CompactHydraException, ValueError):
+    """A sweeper setting or search space refused before any trial runs; names key, value and what is allowed.
+
+    Hydra prints a CompactHydraException as its message alone.
+    """
 
 
 def need(ok: bool, key: str, value: Any, allowed: str) -> None:
@@ -143,6 +147,22 @@ def parse(params: dict, arguments: list[str]) -> tuple[list[Param], list[str]]:
     return space, fixed
 
 
+def _range(where: str, sweep: str, r: RangeSweep) -> BaseDistribution:
+    """start + k step for k = 0, 1, ... while before stop, in decimal from the numbers as written.
+
+    (Hydra's own float range steps in binary: range(0,0.9,0.3) would end at 0.8999999999999999.)
+    """
+    start, stop, step = (Decimal(str(v)) for v in (r.start, r.stop, r.step))
+    need(step != 0, where, sweep, "a range whose step is not 0")
+    n = math.ceil((stop - start) / step)
+    need(n >= 1, where, sweep, "a range that holds a value (Hydra's range excludes stop)")
+    last = start + (n - 1) * step
+    low, high = min(start, last), max(start, last)
+    if all(isinstance(v, int) for v in (r.start, r.stop, r.step)):
+        return IntDistribution(int(low), int(high), step=int(abs(step)))
+    return FloatDistribution(float(low), float(high), step=float(abs(step)))
+
+
 def _param(where: str, o: Override) -> Param:
     sweep = o.get_value_string()
     value = o.value()
@@ -167,17 +187,7 @@ def _param(where: str, o: Override) -> Param:
     need(not tags, where, sweep, allowed_tags)
     if o.is_range_sweep():
         assert isinstance(value, RangeSweep)
-        try:
-            values = list(value.range())
-        except (ValueError, HydraException):
-            raise SweeperConfigError(f"{where}={sweep!r} is not allowed: a range whose step is not 0") from None
-        need(bool(values), where, sweep, "a range that holds a value (Hydra's range excludes stop)")
-        step = abs(value.step)
-        if all(isinstance(v, int) for v in values):
-            dist = IntDistribution(min(values), max(values), step=step)
-        else:
-            dist = FloatDistribution(float(min(values)), float(max(values)), step=float(step))
-        return Param(_ident(o), o.get_key_element(), sweep, dist)
+        return Param(_ident(o), o.get_key_element(), sweep, _range(where, sweep, value))
     items = value.list if isinstance(value, ChoiceSweep) else list(value)  # shuffle() ignored: order kept
     choices, texts = [], []
     for item in items:

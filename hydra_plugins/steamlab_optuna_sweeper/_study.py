@@ -11,10 +11,12 @@ unless an RDB storage's heartbeat has gone stale (Optuna's ``fail_stale_trials``
 from __future__ import annotations
 
 import contextlib
+import inspect
 import logging
 import os
 import socket
 import threading
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,7 +80,23 @@ def open_storage(s: Storage, heartbeat: int = 0) -> optuna.storages.BaseStorage:
         kwargs["engine_kwargs"] = {"connect_args": {"timeout": 60}}  # two sweepers write at once
     if heartbeat:
         kwargs.update(heartbeat_interval=heartbeat, grace_period=2 * heartbeat)
-    return optuna.storages.RDBStorage(s.location, **kwargs)
+        callback = "heartbeat_stale_trial_callback"  # Optuna 4.9's name for failed_trial_callback
+        if callback not in inspect.signature(optuna.storages.RDBStorage).parameters:
+            callback = "failed_trial_callback"
+        kwargs[callback] = _stale_heartbeat
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RDBStorage(s.location, **kwargs)
+
+
+def _stale_heartbeat(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+    log.warning("trial %d: its heartbeat stopped; marked FAIL", trial.number)
+
+
+def heartbeat_interval(storage: optuna.storages.BaseStorage) -> int | None:
+    """The storage's heartbeat interval (RDB storages, and Optuna's cache around them), else None."""
+    get = getattr(storage, "get_heartbeat_interval", None)
+    return get() if get is not None else None
 
 
 @contextlib.contextmanager
@@ -164,17 +182,10 @@ def fail_stale(study: optuna.Study, exclusive: bool) -> list[int]:
     ``exclusive``: the caller holds the ask lock, so a RUNNING trial without an owner was
     asked by a process that died before recording itself, and is failed too.
     """
-    storage = study._storage
-    if isinstance(storage, optuna.storages.RDBStorage) and storage.heartbeat_interval:
-        import warnings
-
+    if heartbeat_interval(study._storage):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            before = {t.number for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))}
-            optuna.storages.fail_stale_trials(study)
-            after = {t.number for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))}
-        for n in sorted(before - after):
-            log.warning("trial %d: its heartbeat stopped; marked FAIL", n)
+            optuna.storages.fail_stale_trials(study)  # logged by _stale_heartbeat
     failed = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         rec = t.user_attrs.get(OWNER)
@@ -209,7 +220,7 @@ class Heartbeat:
     """Records the heartbeat of this process's running trials every ``interval`` seconds (RDB storages)."""
 
     def __init__(self, storage: optuna.storages.BaseStorage, interval: int) -> None:
-        on = isinstance(storage, optuna.storages.RDBStorage) and bool(interval)
+        on = bool(heartbeat_interval(storage))
         self.storage, self.interval = storage, interval
         self.ids: set[int] = set()
         self.lock = threading.Lock()

@@ -10,6 +10,7 @@ import logging
 import math
 import numbers
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional
@@ -158,6 +159,8 @@ class OptunaSweeper(Sweeper):
 
         optuna.logging.disable_default_handler()  # Optuna's messages through Hydra's logging
         optuna.logging.enable_propagation()
+        # ask-and-tell records the heartbeats itself (_study.Heartbeat)
+        warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed to be used with Study.optimize")
         sweep_dir = Path(self.config.hydra.sweep.dir).absolute()
         sweep_dir.mkdir(parents=True, exist_ok=True)
         _write(sweep_dir / "multirun.yaml", OmegaConf.to_yaml(self.config))
