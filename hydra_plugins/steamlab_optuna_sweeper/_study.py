@@ -48,11 +48,9 @@ class Storage:
 
 def resolve_storage(storage: str | None, sweep_dir: Path) -> Storage:
     """``hydra.sweeper.storage`` as a Storage: null, a journal file path, or a URL (has ``://``)."""
-    if storage is None:
-        path = (sweep_dir / "optuna.journal").absolute()
-        return Storage("journal", str(path), Path(str(path) + LOCK_SUFFIX))
-    if "://" not in storage:
-        path = Path(storage).expanduser().absolute()
+    if "://" not in (storage or ""):
+        path = (sweep_dir / "optuna.journal") if storage is None else Path(storage).expanduser()
+        path = path.parent.resolve() / path.name  # one lock file for every spelling of the path
         return Storage("journal", str(path), Path(str(path) + LOCK_SUFFIX))
     from sqlalchemy.engine import make_url
 
@@ -61,7 +59,8 @@ def resolve_storage(storage: str | None, sweep_dir: Path) -> Storage:
         return Storage("rdb", storage, None)
     if not url.database or url.database == ":memory:":
         return Storage("rdb", storage, None)
-    db = Path(url.database).expanduser().absolute()
+    db = Path(url.database).expanduser()
+    db = db.parent.resolve() / db.name
     absolute = url.set(database=str(db)).render_as_string(hide_password=False)
     return Storage("rdb", absolute, Path(str(db) + LOCK_SUFFIX))
 

@@ -248,6 +248,20 @@ def test_direction_of_an_existing_study_is_kept(tmp_path):
     assert len(trials(d)) == 1
 
 
+def test_cmaes_sampler(tmp_path):
+    """sampler=cmaes runs (its first trial random, then CMA-ES) and a maximising study keeps its direction."""
+    d = tmp_path / "sweep"
+    args = ("hydra.sweeper.n_trials=6", "hydra.sweeper.sampler=cmaes", "hydra.sweeper.direction=maximize")
+    r = sweep(tmp_path, d, *XY, *args)
+    assert r.returncode == 0, r.stdout[-3000:]
+    study = load_study(d)
+    assert study.direction.name == "MAXIMIZE"
+    ts = study.get_trials()
+    assert len(ts) == 6 and all(t.state == TrialState.COMPLETE for t in ts)
+    assert len({(t.params["x"], t.params["y"]) for t in ts}) == 6
+    assert study.best_value == max(t.value for t in ts)
+
+
 def test_same_seed_same_sequence(tmp_path):
     """One process, one seed: the same 12 points twice (10 random start-up trials, then TPE); another seed differs."""
 
