@@ -166,7 +166,7 @@ def test_the_render_is_the_steam_seen_along_y(built, tau):
     corr = _corr(excess, 1 - np.exp(-tau))
     print(f"IoU {iou:.3f}, correlation {corr:.3f}")
     assert iou > 0.85, iou  # measured 0.947
-    assert corr > 0.8, corr  # measured 0.90
+    assert corr > 0.8, corr  # measured 0.911
     # wrong pictures: upside down, transposed, an empty volume
     assert _iou(excess[::-1] > DELTA, steam) < iou - 0.3
     assert _iou(excess.T > DELTA, steam) < iou - 0.2
