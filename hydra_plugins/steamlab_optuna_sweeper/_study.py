@@ -45,6 +45,11 @@ class Storage:
     location: str
     lock_path: Path | None  # the file locked around counting and asking; None: no lock (a database server)
 
+    @property
+    def locked(self) -> bool:
+        """Whether ``ask_lock`` makes counting and asking exclusive between processes."""
+        return self.lock_path is not None and fcntl is not None
+
 
 def resolve_storage(storage: str | None, sweep_dir: Path) -> Storage:
     """``hydra.sweeper.storage`` as a Storage: null, a journal file path, or a URL (has ``://``)."""

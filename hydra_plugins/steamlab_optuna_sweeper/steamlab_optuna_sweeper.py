@@ -216,7 +216,7 @@ class OptunaSweeper(Sweeper):
         returns = []
         while True:
             with _study.ask_lock(where.lock_path):
-                _study.fail_stale(study, exclusive=where.lock_path is not None)
+                _study.fail_stale(study, exclusive=where.locked)
                 budget = self.n_trials - _study.counted(study)
                 if budget <= 0:
                     break
