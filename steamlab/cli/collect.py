@@ -32,6 +32,13 @@ def main(argv=None) -> int:
     print(f"  wrote {out / SUMMARY}")
     if (out / "report.md").exists():
         print(f"  wrote {out / 'report.md'}")
+    if (out / "tuning.json").exists():
+        import json
+
+        t = json.loads((out / "tuning.json").read_text())
+        best = f"best value {t['best_value']} at trial {t['best_trial']}: {t['best_params']}"
+        print(f"  wrote {out / 'tuning.json'}: {best}")
+        print(f"  wrote {out / 'tuning.md'} and {', '.join(t['pictures'])}")
     if ds.sizes.get("run", 0):
         print(f"  wrote {out / SWEEP_NC} ({ds.sizes['run']} runs, up to {ds.sizes.get('step', 0)} steps)")
     else:

@@ -23,10 +23,24 @@ def _scene_extinction(ds) -> float:
         return 4.0
 
 
+def saved_renderer(ds, render_cfg):
+    """(grid, renderer) for the snapshots of the open fields.nc ``ds``: its grid, the saved run's
+    extinction and solids, the renderer of ``render_cfg`` (a ``render`` config that draws)."""
+    from steamlab.core.registry import build
+
+    nz, ny, nx = ds["steam"].shape[1:]
+    h = float(ds.getncattr("cell_size")) if "cell_size" in ds.ncattrs() else 1.0
+    grid = MacGrid(nx, ny, nz, h)
+    solid = np.asarray(ds["solid"][:], dtype=np.uint8) if "solid" in ds.variables else None
+    renderer = build("render", render_cfg, grid=grid, scene_extinction=_scene_extinction(ds), solid=solid)
+    if not getattr(renderer, "enabled", False):
+        raise ValueError(f"render={render_cfg.name} draws nothing; use render=raycast")
+    return grid, renderer
+
+
 def render_saved(source: Path, overrides: list[str], out: Path | None = None, fps: int = 12) -> Path:
     """Render every snapshot of ``source`` (a run directory or a fields.nc) into ``out``."""
     from steamlab.api import compose
-    from steamlab.core.registry import build
 
     nc = source / "fields.nc" if source.is_dir() else source
     if not nc.exists():
@@ -36,13 +50,7 @@ def render_saved(source: Path, overrides: list[str], out: Path | None = None, fp
         overrides = ["render=raycast", *overrides]
     cfg = compose(list(overrides))
     with netCDF4.Dataset(nc) as ds:
-        nz, ny, nx = ds["steam"].shape[1:]
-        h = float(ds.getncattr("cell_size")) if "cell_size" in ds.ncattrs() else 1.0
-        grid = MacGrid(nx, ny, nz, h)
-        solid = np.asarray(ds["solid"][:], dtype=np.uint8) if "solid" in ds.variables else None
-        renderer = build("render", cfg.render, grid=grid, scene_extinction=_scene_extinction(ds), solid=solid)
-        if not getattr(renderer, "enabled", False):
-            raise ValueError(f"render={cfg.render.name} draws nothing; use render=raycast")
+        grid, renderer = saved_renderer(ds, cfg.render)
         steps = ds["step"][:]
         frames = out / "frames"
         for t in range(len(steps)):

@@ -24,6 +24,8 @@ A study (the ``study`` key its experiment file sets) may add a collection step:
 dataset with its columns added and the text of ``report.md`` (``speed_vs_error``: each
 job's error against the sweep's reference job, its time per step and the Pareto front).
 Studies with claims (``studies.CLAIMS``, e.g. ``table3_1``) get ``report.md`` from them.
+A tuning sweep (``hydra/sweeper=optuna``, its ``optuna.yaml``) also gets ``tuning.json``,
+``tuning.md`` and pictures (steamlab.studies.tuning).
 """
 
 from __future__ import annotations
@@ -326,6 +328,10 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, xr.Dataset]:
             text = report(study, ds)
     if text is not None:
         _write_atomic(sweep_dir / "report.md", lambda p: Path(p).write_text(text))
+    from steamlab.studies.tuning import collect_tuning, is_tuning
+
+    if is_tuning(sweep_dir):  # hydra/sweeper=optuna: the study's trials, best parameters and pictures
+        collect_tuning(sweep_dir)
     return table, ds
 
 
