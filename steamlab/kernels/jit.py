@@ -14,10 +14,14 @@ clamping, limiters, hashes, the saturation law) are plain ``@jit`` functions tha
 inlines by itself, at the same speed: 27 of them inlined by numba had taken the cold
 compile of the default run from about 80 s to 113 s (docs/performance.md#start-up).
 
-Threads waiting at the end of a parallel region sleep at once rather than spin
-(``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets it; read by the OpenMP runtime when
-numba first starts its threads), so a run beside another busy process leaves that process
-its cores and is not held up by its own spinning threads (docs/performance.md#sharing).
+numba's threads are OpenMP's wherever numba has that layer (``NUMBA_THREADING_LAYER_PRIORITY``
+"omp tbb workqueue" unless the environment sets it): numba's own order puts TBB first, and a
+system libtbb (Debian's Blender brings one) then took every kernel 50-200 times longer in a
+long multirun on 2 cores (docs/performance.md#sharing).  Threads waiting at the end of a
+parallel region sleep at once rather than spin (``OMP_WAIT_POLICY=PASSIVE`` unless the
+environment sets it; read by the OpenMP runtime when numba first starts its threads), so a
+run beside another busy process leaves that process its cores and is not held up by its own
+spinning threads.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numba  # noqa: E402  (after the wait policy, which the OpenMP runtime reads when it starts)
 from numba.core import event  # noqa: E402
+
+if "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:  # read when numba first launches its threads
+    numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
 
 def jit(fn=None, *, parallel: bool = False, inline: str = "never"):

@@ -62,6 +62,9 @@ def test_a_step_allocates_no_arrays(compose, extra):
     assert peak < 24_000, peak
 
 
+LAYER_KEYS = ("OMP_WAIT_POLICY", "NUMBA_THREADING_LAYER", "NUMBA_THREADING_LAYER_PRIORITY")
+
+
 @pytest.mark.parametrize("given", [None, "ACTIVE"])
 def test_waiting_threads_sleep_unless_the_environment_says_otherwise(given):
     """steamlab sets OMP_WAIT_POLICY=PASSIVE before numba starts its OpenMP threads
@@ -70,7 +73,7 @@ def test_waiting_threads_sleep_unless_the_environment_says_otherwise(given):
     import subprocess
     import sys
 
-    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    env = {k: v for k, v in os.environ.items() if k not in LAYER_KEYS}
     if given:
         env["OMP_WAIT_POLICY"] = given
     code = (
@@ -80,5 +83,12 @@ def test_waiting_threads_sleep_unless_the_environment_says_otherwise(given):
         "print(os.environ['OMP_WAIT_POLICY'], numba.threading_layer())\n"
     )
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    policy, _layer = out.stdout.split()
+    policy, layer = out.stdout.split()
     assert policy == (given or "PASSIVE")
+    # and the threads are OpenMP's, where numba has that layer, even beside a system libtbb
+    # (numba's own order tries TBB first; docs/performance.md#sharing)
+    try:
+        import numba.np.ufunc.omppool  # noqa: F401
+    except ImportError:
+        return
+    assert layer == "omp"
