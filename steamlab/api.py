@@ -105,9 +105,12 @@ def plugins(kind: str | None = None) -> dict[str, dict[str, dict]]:
 
 def format_plugins(listing: dict[str, dict[str, dict]]) -> str:
     """The listing of :func:`plugins` as text, one block per kind."""
+    from steamlab.core.registry import OPTIONAL_KINDS
+
     lines = []
     for k, plugs in listing.items():
-        lines.append(f"{k} ({len(plugs)}): choose with {k}=NAME, set with {k}.PARAM=VALUE")
+        plus = "+" if k in OPTIONAL_KINDS else ""
+        lines.append(f"{k} ({len(plugs)}): choose with {plus}{k}=NAME, set with {k}.PARAM=VALUE")
         for name, p in plugs.items():
             solids = "  (honours solids)" if p.get("solids") and k in ("advection", "diffusion", "pressure") else ""
             lines.append(f"  {name:18s} {p['doc']}  [{p['module']}]{solids}")

@@ -29,6 +29,7 @@ from importlib.metadata import entry_points
 from typing import Any, Callable
 
 KINDS = ("advection", "diffusion", "pressure", "noise", "drag", "render", "objective")
+OPTIONAL_KINDS = ("objective",)  # not in the default config: a run has one only with +kind=NAME
 ENTRY_POINT_GROUP = "steamlab.plugins"
 CONF_ENTRY_POINT_GROUP = "steamlab.conf"
 

@@ -50,7 +50,7 @@ def _diagnostic_names() -> list[str]:
 
 @register("objective", "targets", TargetsParams)
 class Targets:
-    """A match to target values of named measures (plume height and width, onset, steam mass, any diagnostic)."""
+    """A match to target values of named measures: plume height, onset, steam mass, steam_radius, any diagnostic."""
 
     def __init__(self, params: TargetsParams, steps: int | None = None, **context) -> None:
         self.params = params

@@ -13,7 +13,7 @@ import pytest
 
 import steamlab
 from steamlab.core.grid import MacGrid
-from steamlab.core.registry import KINDS, build, info, names
+from steamlab.core.registry import KINDS, OPTIONAL_KINDS, build, info, names
 from steamlab.core.state import Droplets
 
 CONF = Path(steamlab.__file__).resolve().parent.parent / "conf"
@@ -28,10 +28,6 @@ def default_cfg(kind, name):
     return {
         f.name: f.default for f in dataclasses.fields(info(kind, name).params) if f.default is not dataclasses.MISSING
     }
-
-
-# kinds a run has only when asked for (not in the defaults list): chosen with +kind=name
-OPTIONAL_KINDS = ("objective",)
 
 
 @pytest.mark.parametrize("kind", KINDS)
