@@ -53,5 +53,15 @@ def test_wheel_has_the_package_and_no_peer_port(tmp_path):
     assert "steamlab/pressure/masked_mic0.py" in names and "steamlab/conf/pressure/masked_iccg.yaml" in names
     assert not [n for n in names if re.search(r"peers|benchmarks", n)]
     assert not [n for n, s in sources.items() if re.search(rb"^\s*(import taichi|import warp|from phi\b)", s, re.M)]
+    # every package of the checkout is in the wheel (a subpackage left out of pyproject's list
+    # installs from a checkout in editable mode, and is missing from every other install)
+    packages = [
+        q.parent.relative_to(ROOT).as_posix()
+        for top in ("steamlab", "hydra_plugins")
+        for q in (ROOT / top).rglob("__init__.py")
+        if "__pycache__" not in q.parts
+    ]
+    missing = [d for d in packages if f"{d}/__init__.py" not in names]
+    assert not missing, f"packages not in the wheel (add them to [tool.setuptools] packages): {missing}"
     top = sorted(n for n in names if n.startswith("steamlab/") and n.count("/") == 1)
     assert top == ["steamlab/__init__.py", "steamlab/__main__.py", "steamlab/api.py"]
