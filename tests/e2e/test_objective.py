@@ -159,7 +159,10 @@ def test_measures_on_known_series():
 def test_a_reference_the_run_cannot_be_scored_against_is_refused_before_the_run(runs, tmp_path, extra, key):
     out = tmp_path / "out"
     args = [*BASE, "+objective=reference", f"objective.target={runs['ref']}", *extra, f"output.dir={out}"]
-    p = subprocess.run([sys.executable, "-m", "steamlab", *args], capture_output=True, text=True, timeout=300)
+    # run from tmp_path: from the checkout's root, `python -m` would import its steamlab/ over the installed one
+    p = subprocess.run(
+        [sys.executable, "-m", "steamlab", *args], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
     assert p.returncode == 2, p.stderr
     assert key in p.stderr and "Traceback" not in p.stderr
     assert not out.exists()
@@ -184,7 +187,12 @@ def test_the_main_returns_the_loss_for_hydras_sweepers(runs, tmp_path):
     spy = ["+hydra.callbacks.spy._target_=loss_spy.ReturnSpy", f"hydra.sweep.dir={tmp_path}"]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")]))
     p = subprocess.run(
-        [sys.executable, "-m", "steamlab", "-m", *args, *spy], capture_output=True, text=True, timeout=600, env=env
+        [sys.executable, "-m", "steamlab", "-m", *args, *spy],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+        cwd=tmp_path,
     )
     assert p.returncode == 0, p.stderr
     rows = [json.loads(line) for line in (tmp_path / "returns.jsonl").read_text().splitlines()]

@@ -17,10 +17,11 @@ ANALYSIS = Path(__file__).resolve().parents[2] / "analysis"
 BASE = ["grid.shape=[16,16,16]", "run.steps=100", "output.fields_every=50", "render=none", "run.progress=false"]
 
 
-def _steamlab(*args, timeout=900):
+def _steamlab(*args, cwd, timeout=900):
+    """``steamlab ARGS`` run from ``cwd`` (not the checkout's root, whose steamlab/ would shadow the install)."""
     env = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
     return subprocess.run(
-        [sys.executable, "-m", "steamlab", *args], capture_output=True, text=True, timeout=timeout, env=env
+        [sys.executable, "-m", "steamlab", *args], capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd
     )
 
 
@@ -28,7 +29,7 @@ def _steamlab(*args, timeout=900):
 def sweep(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("tuning")
     target = tmp / "target"
-    p = _steamlab(*BASE, "scene.k_b=2.0", f"output.dir={target}")
+    p = _steamlab(*BASE, "scene.k_b=2.0", f"output.dir={target}", cwd=tmp)
     assert p.returncode == 0, p.stderr
     out = tmp / "sweep"
     p = _steamlab(
@@ -40,10 +41,11 @@ def sweep(tmp_path_factory):
         "hydra.sweeper.n_trials=4",
         *BASE,
         f"hydra.sweep.dir={out}",
+        cwd=tmp,
     )
     assert p.returncode == 0, p.stderr
     p = subprocess.run(
-        [sys.executable, "-m", "steamlab.cli.collect", str(out)], capture_output=True, text=True, timeout=600
+        [sys.executable, "-m", "steamlab.cli.collect", str(out)], capture_output=True, text=True, timeout=600, cwd=tmp
     )
     assert p.returncode == 0, p.stderr
     assert "tuning.json" in p.stdout
