@@ -1,7 +1,8 @@
 """``steamlab-export RUN_DIR --blend``: Blender builds the scene and renders it, and the picture is the run's steam.
 
-A small default-scene run (fig3_1 at 24^3, 200 steps, frames at steps 0, 100 and 200) is exported
-with ``--blend --camera ortho --render 3``; the PNG of frame 3 (step 200), seen along +y, is
+The default run (``steamlab``: fig3_1 at 32^3, 600 steps, 13 frames at steps 0, 50, ..., 600;
+``render=none``, which changes no field) is exported with ``--blend --camera ortho --render 5``;
+the PNG of frame 5 (step 200, when the steam covers part of the x-z face), seen along +y, is
 compared with the steam of fields.nc integrated along y, tau = m sum_y steam h, mapped onto the
 pixels (the domain's x-z face centred, spanning 1/1.1 of the image; Blender interpolates the
 voxels linearly, so tau is interpolated bilinearly, falling to 0 one cell beyond the last centre):
@@ -39,10 +40,11 @@ iio = pytest.importorskip("imageio.v3")
 ndimage = pytest.importorskip("scipy.ndimage")
 
 ENV = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")
-N = 24  # cells per side
+N = 32  # cells per side: the default grid
 RES = 120  # pixels per side of the orthographic render
 MARGIN = 0.1  # the default free fraction around the domain
-FRAME = 3  # Blender frame 3 = steam_0003.vdb = the frame at step 200
+FRAME = 5  # Blender frame 5 = steam_0005.vdb = the frame at step 200
+FRAMES = 13  # the default run saves its fields every 50 of 600 steps
 DELTA = 3.0  # grey levels (of 255) for "differs from the background"
 TAU0 = 0.05  # optical depth for "there is steam in the column"
 
@@ -76,15 +78,12 @@ def _linear(grey):
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    """The run, its ortho scene with frame 3 rendered, and the same scene with density 0."""
+    """The run, its ortho scene with frame FRAME rendered, and the same scene with density 0."""
     d = tmp_path_factory.mktemp("blender")
     run = d / "run"
     r = _cli(
         "run",
         "main",
-        f"grid.shape=[{N},{N},{N}]",
-        "run.steps=200",
-        "output.fields_every=100",
         "render=none",
         "run.progress=false",
         f"output.dir={run}",
@@ -94,7 +93,7 @@ def built(tmp_path_factory):
     common = ["--camera", "ortho", "--resolution", f"{RES}x{RES}", "--samples", "16", "--render", str(FRAME)]
     r = _cli("export", "export_main", str(run), "--blend", *common)
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
-    assert "3 VDB files" in r.stdout and "steam.blend: 3 frames" in r.stdout, r.stdout
+    assert f"{FRAMES} VDB files" in r.stdout and f"steam.blend: {FRAMES} frames" in r.stdout, r.stdout
     empty = run / "blender" / "empty.blend"
     r = _cli("export", "export_main", str(run), "--blend", *common, "--density", "0", "--out", str(empty))
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
@@ -103,7 +102,7 @@ def built(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def tau(built):
-    """The optical depth along y of frame 3 at each pixel centre of the orthographic image, (row, column)."""
+    """The optical depth along y of frame FRAME at each pixel centre of the orthographic image, (row, column)."""
     scene = json.loads((built / "blender" / "steam.json").read_text())
     with xr.open_dataset(built / "fields.nc") as ds:
         it = int(np.flatnonzero(ds["step"].values == scene["steps"][FRAME - 1])[0])
@@ -133,7 +132,7 @@ def _corr(a, b):
 
 @needs_blender
 def test_the_scene_holds_the_sequence_and_reopens_from_a_copy(built, tmp_path):
-    """The saved .blend: one volume sequence of 3 files on frames 1..3, the VDB paths relative,
+    """The saved .blend: one volume sequence of 13 files on frames 1..13, the VDB paths relative,
     so that a copy of the run directory renders from its own files."""
     copy = tmp_path / "moved"
     shutil.copytree(built, copy)
@@ -150,28 +149,32 @@ print("FACTS " + json.dumps({"file": v.filepath, "abs": bpy.path.abspath(v.filep
     facts = json.loads(next(ln[6:] for ln in out.splitlines() if ln.startswith("FACTS ")))
     assert facts["file"] == "//../vdb/steam_0001.vdb"
     assert facts["abs"].startswith(str(copy))
-    assert facts["seq"] and facts["dur"] == 3 and (facts["start"], facts["end"]) == (1, 3)
+    assert facts["seq"] and facts["dur"] == FRAMES and (facts["start"], facts["end"]) == (1, FRAMES)
     assert (facts["engine"], facts["device"], facts["cam"], facts["attr"]) == ("CYCLES", "CPU", "ORTHO", "density")
 
 
 @needs_blender
 def test_the_render_is_the_steam_seen_along_y(built, tau):
     """The shipped scene's picture against the column-integrated steam, and against wrong pictures."""
-    img = _grey(built / "blender" / "steam_0003.png")
+    img = _grey(built / "blender" / f"steam_{FRAME:04d}.png")
     assert img.shape == (RES, RES)
     bg = float(np.median(img[0]))  # the top row: outside the domain, the world alone
     excess = np.abs(img - bg)
     steam = tau > TAU0
     iou = _iou(excess > DELTA, steam)
     corr = _corr(excess, 1 - np.exp(-tau))
-    print(f"IoU {iou:.3f}, correlation {corr:.3f}")
-    assert iou > 0.85, iou  # measured 0.947
-    assert corr > 0.8, corr  # measured 0.911
+    flipped, transposed = _iou(excess[::-1] > DELTA, steam), _iou(excess.T > DELTA, steam)
+    print(
+        f"IoU {iou:.3f} (flipped {flipped:.3f}, transposed {transposed:.3f}), correlation {corr:.3f} "
+        f"(flipped {_corr(excess[::-1], 1 - np.exp(-tau)):.3f})"
+    )
+    assert iou > 0.85, iou  # measured 0.929
+    assert corr > 0.8, corr  # measured 0.978
     # wrong pictures: upside down, transposed, an empty volume
-    assert _iou(excess[::-1] > DELTA, steam) < iou - 0.3
-    assert _iou(excess.T > DELTA, steam) < iou - 0.2
+    assert flipped < iou - 0.3
+    assert transposed < iou - 0.2
     assert _corr(excess[::-1], 1 - np.exp(-tau)) < 0.3
-    empty = np.abs(_grey(built / "blender" / "empty_0003.png") - bg)
+    empty = np.abs(_grey(built / "blender" / f"empty_{FRAME:04d}.png") - bg)
     assert _iou(empty > DELTA, steam) < 0.05
     # the lit steam is lighter than the grey background, never darker by more than the noise
     assert float((img - bg)[steam].mean()) > 20 and float((img - bg).min()) > -DELTA
@@ -197,7 +200,8 @@ bpy.ops.render.render(write_still=True)
     seen = -np.log(np.clip(lin / np.median(lin[0]), 1e-4, None))
     corr, mad, ratio = _corr(seen, tau), float(np.abs(seen - tau).mean()), float(seen.sum() / tau.sum())
     print(f"absorbing: correlation {corr:.4f}, mean |tau_image - tau| {mad:.4f}, sum ratio {ratio:.3f}")
-    # measured 0.9998, 0.009 and 0.986; the volume a quarter cell off gives 0.981 and 0.07
+    # measured 0.9994, 0.0062 and 0.967 (0.9998, 0.009 and 0.986 on a 24^3 run; there the volume a
+    # quarter cell off gave 0.981 and 0.07)
     assert corr > 0.99 and mad < 0.03 and abs(ratio - 1) < 0.05
     assert float(seen.max()) == pytest.approx(float(tau.max()), rel=0.1)
 
@@ -219,5 +223,6 @@ def test_no_blender_or_bad_flags_exit_2_with_a_message(tmp_path):
 
 @needs_blender
 def test_a_frame_outside_the_sequence_is_refused(built):
-    r = _cli("export", "export_main", str(built), "--blend", "--render", "4", "--out", str(built / "b" / "x.blend"))
-    assert r.returncode == 2 and "1..3" in r.stderr and "Traceback" not in r.stderr
+    out = str(built / "b" / "x.blend")
+    r = _cli("export", "export_main", str(built), "--blend", "--render", str(FRAMES + 1), "--out", out)
+    assert r.returncode == 2 and f"1..{FRAMES}" in r.stderr and "Traceback" not in r.stderr
