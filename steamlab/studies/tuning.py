@@ -106,15 +106,13 @@ def collect_tuning(sweep_dir: Path) -> dict:
     if frames is not None:
         pictures.append(frames)
     out["pictures"] = [p.name for p in pictures]
-    _write(sweep_dir / JSON, json.dumps(out, indent=2, sort_keys=True))
-    _write(sweep_dir / REPORT, _report(out))
+    from steamlab.studies.collect import _write_atomic
+
+    text = json.dumps(out, indent=2, sort_keys=True)
+    _write_atomic(sweep_dir / JSON, lambda p: Path(p).write_text(text))
+    report = _report(out)
+    _write_atomic(sweep_dir / REPORT, lambda p: Path(p).write_text(report))
     return out
-
-
-def _write(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 def _history(sweep_dir: Path, rows: list[dict], direction: str) -> Path:
