@@ -68,7 +68,7 @@ def collect_tuning(sweep_dir: Path) -> dict:
             {
                 "number": t.number,
                 "state": t.state.name,
-                "value": _number(t.value) if t.value is not None else None,
+                "value": _number(t.value),
                 "params": dict(t.params),
                 "job_dir": str(job) if job.is_dir() else None,
             }
@@ -184,22 +184,23 @@ def _frames(sweep_dir: Path, best_dir: str | None, number: int | None) -> Path |
     from steamlab.api import compose
     from steamlab.records.render_saved import saved_renderer
 
-    render_cfg = compose(["render=raycast"]).render
-    images, steps = {}, None
+    saved = {}
     for label, d in runs:
         with netCDF4.Dataset(d / "fields.nc") as ds:
-            saved = [int(s) for s in ds["step"][:]]
-            steps = sorted(set(saved) & set(steps)) if steps is not None else saved
-            grid, renderer = saved_renderer(ds, render_cfg)
-            images[label] = {
-                s: renderer.render(grid, np.asarray(ds["steam"][i], dtype=np.float64), None)
-                for i, s in enumerate(saved)
-            }
-    steps = [s for s in steps if s > 0]
+            saved[label] = [int(s) for s in ds["step"][:]]
+    steps = sorted(set.intersection(*(set(v) for v in saved.values())) - {0})
     if not steps:
         return None
-    pick = [steps[int(round(i))] for i in np.linspace(0, len(steps) - 1, min(4, len(steps)))]
-    pick = sorted(set(pick))
+    pick = sorted({steps[int(round(i))] for i in np.linspace(0, len(steps) - 1, min(4, len(steps)))})
+    render_cfg = compose(["render=raycast"]).render
+    images = {}
+    for label, d in runs:  # only the snapshots drawn
+        with netCDF4.Dataset(d / "fields.nc") as ds:
+            grid, renderer = saved_renderer(ds, render_cfg)
+            images[label] = {
+                s: renderer.render(grid, np.asarray(ds["steam"][saved[label].index(s)], dtype=np.float64), None)
+                for s in pick
+            }
     fig, axes = plt.subplots(2, len(pick), figsize=(2.6 * len(pick), 5.4), squeeze=False)
     for r, (label, _) in enumerate(runs):
         for c, s in enumerate(pick):
